@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.18...3.31)
+project(replaycore LANGUAGES CXX)
+
+option(REPLAYCORE_WERROR "Treat compiler warnings as errors" OFF)
+option(REPLAYCORE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(pybind11 CONFIG REQUIRED)
+
+# Eigen comes from the cmeel-eigen build requirement; `python -m cmeel cmake` prints its prefix.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
+  OUTPUT_VARIABLE REPLAYCORE_CMEEL_PREFIX
+  OUTPUT_STRIP_TRAILING_WHITESPACE
+  ERROR_QUIET
+  RESULT_VARIABLE REPLAYCORE_CMEEL_RESULT)
+if(REPLAYCORE_CMEEL_RESULT EQUAL 0 AND REPLAYCORE_CMEEL_PREFIX)
+  list(APPEND CMAKE_PREFIX_PATH "${REPLAYCORE_CMEEL_PREFIX}")
+endif()
+find_package(Eigen3 3.4 CONFIG REQUIRED)
+
+# The core: plain C++, no Python.
+add_library(replaycore_core STATIC
+  cpp/replaycore/exact_hash.cpp
+  cpp/replaycore/key_index.cpp
+  cpp/replaycore/random_projection.cpp
+  cpp/replaycore/replay_buffer.cpp
+  cpp/replaycore/reverse_graph.cpp
+  cpp/replaycore/sum_tree.cpp
+  cpp/replaycore/topological_search.cpp
+  cpp/replaycore/transition_ring.cpp)
+target_include_directories(replaycore_core PUBLIC cpp)
+target_link_libraries(replaycore_core PUBLIC Eigen3::Eigen)
+target_compile_options(replaycore_core PRIVATE
+  $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion>
+  $<$<AND:$<BOOL:${REPLAYCORE_WERROR}>,$<CXX_COMPILER_ID:GNU,Clang,AppleClang>>:-Werror>)
+
+if(REPLAYCORE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  target_compile_options(replaycore_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(replaycore_core PUBLIC -fsanitize=address,undefined)
+endif()
+
+# The extension module: bindings only.
+pybind11_add_module(_core MODULE
+  cpp/bindings/module.cpp
+  cpp/bindings/bind_encoders.cpp
+  cpp/bindings/bind_replay_buffer.cpp
+  cpp/bindings/numpy_inputs.cpp)
+target_link_libraries(_core PRIVATE replaycore_core)
+target_compile_options(_core PRIVATE
+  $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wall -Wextra>
+  $<$<AND:$<BOOL:${REPLAYCORE_WERROR}>,$<CXX_COMPILER_ID:GNU,Clang,AppleClang>>:-Werror>)
+
+install(TARGETS _core LIBRARY DESTINATION replaycore)

@@ -1,0 +1,249 @@
+// Python binding of the replay buffer core (replaycore._core.ReplayCore). Converts and checks
+// numpy inputs, allocates numpy outputs, and releases the GIL around batch work.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <string>
+
+#include "numpy_inputs.hpp"
+#include "replaycore/replay_buffer.hpp"
+
+namespace replaycore::bindings {
+
+namespace {
+
+SamplerKind parse_sampler(const std::string& name) {
+  if (name == "uniform") return SamplerKind::uniform;
+  if (name == "prioritized") return SamplerKind::prioritized;
+  if (name == "topological") return SamplerKind::topological;
+  if (name == "uniform_state") return SamplerKind::uniform_state;
+  if (name == "uniform_state_action") return SamplerKind::uniform_state_action;
+  throw py::value_error("sampler: expected one of 'uniform', 'prioritized', 'topological', 'uniform_state', "
+                        "'uniform_state_action', got '" + name + "'");
+}
+
+MixWith parse_mix_with(const std::string& name) {
+  if (name == "prioritized") return MixWith::prioritized;
+  if (name == "uniform") return MixWith::uniform;
+  throw py::value_error("mix_with: expected 'prioritized' or 'uniform', got '" + name + "'");
+}
+
+CountKind parse_count_kind(const std::string& name) {
+  if (name == "transition") return CountKind::transition;
+  if (name == "state") return CountKind::state;
+  if (name == "state_action") return CountKind::state_action;
+  throw py::value_error("kind: expected 'transition', 'state' or 'state_action', got '" + name + "'");
+}
+
+// Global ids come and go as int64 numpy arrays (ids stay far below 2^63).
+py::array_t<int64_t> id_column(py::handle value, const char* name) {
+  py::array array = py::isinstance<py::array>(value) ? py::reinterpret_borrow<py::array>(value)
+                                                     : py::array(py::module_::import("numpy").attr("asarray")(value));
+  if (array.ndim() == 0) array = array.attr("reshape")(1);
+  auto ids = int64_column(array, array.ndim() == 1 ? array.shape(0) : -1, name);
+  const int64_t* data = ids.data();
+  for (py::ssize_t i = 0; i < ids.shape(0); ++i) {
+    if (data[i] < 0) {
+      throw py::value_error(std::string(name) + ": indices must be >= 0, got " + std::to_string(data[i]) +
+                            " at position " + std::to_string(i));
+    }
+  }
+  return ids;
+}
+
+const uint64_t* as_ids(const py::array_t<int64_t>& ids) { return reinterpret_cast<const uint64_t*>(ids.data()); }
+
+class PyReplay {
+ public:
+  PyReplay(const std::string& sampler, int64_t capacity, const Shape& obs_shape, const py::object& obs_dtype,
+           int64_t num_envs, uint64_t seed, std::shared_ptr<StateEncoder> encoder, double alpha, double beta,
+           double eps, double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors)
+      : obs_shape_(obs_shape),
+        dtype_(obs_dtype_from(py::dtype::from_args(obs_dtype))),
+        core_(make_config(sampler, capacity, obs_shape, dtype_, num_envs, seed, alpha, beta, eps, mix_ratio,
+                          mix_with, n_initial, max_predecessors),
+              std::move(encoder)) {}
+
+  void add(py::handle obs, int64_t action, double reward, py::handle next_obs, bool terminated, bool truncated) {
+    const py::array o = observations(obs, dtype_, obs_shape_, kSingle, "obs");
+    const py::array n = observations(next_obs, dtype_, obs_shape_, kSingle, "next_obs");
+    const float r = static_cast<float>(reward);
+    core_.add(1, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), &action, &r,
+              &terminated, &truncated);
+  }
+
+  void add_batch(py::handle obs, py::handle action, py::handle reward, py::handle next_obs, py::handle terminated,
+                 py::handle truncated) {
+    const py::array o = observations(obs, dtype_, obs_shape_, kAnyRows, "obs");
+    const py::ssize_t rows = o.shape(0);
+    const py::array n = observations(next_obs, dtype_, obs_shape_, rows, "next_obs");
+    const auto a = int64_column(action, rows, "action");
+    const auto r = float32_column(reward, rows, "reward");
+    const auto d = bool_column(terminated, rows, "terminated");
+    py::array_t<bool> t;
+    if (!truncated.is_none()) t = bool_column(truncated, rows, "truncated");
+    py::gil_scoped_release release;
+    core_.add(rows, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), a.data(), r.data(),
+              d.data(), truncated.is_none() ? nullptr : t.data());
+  }
+
+  py::tuple sample(int64_t batch_size) {
+    if (batch_size <= 0) {
+      throw py::value_error("batch_size: expected a positive integer, got " + std::to_string(batch_size));
+    }
+    Shape frame_shape{static_cast<py::ssize_t>(batch_size)};
+    frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());
+    const py::dtype dtype = numpy_dtype(dtype_);
+    py::array obs(dtype, frame_shape);
+    py::array next_obs(dtype, frame_shape);
+    py::array_t<int64_t> actions(batch_size);
+    py::array_t<float> rewards(batch_size);
+    py::array_t<bool> terminated(batch_size);
+    py::array_t<float> weights(batch_size);
+    py::array_t<int64_t> ids(batch_size);
+    SampleOutput out;
+    out.ids = reinterpret_cast<uint64_t*>(ids.mutable_data());
+    out.weights = weights.mutable_data();
+    out.obs = static_cast<uint8_t*>(obs.mutable_data());
+    out.next_obs = static_cast<uint8_t*>(next_obs.mutable_data());
+    out.actions = actions.mutable_data();
+    out.rewards = rewards.mutable_data();
+    out.terminated = terminated.mutable_data();
+    {
+      py::gil_scoped_release release;
+      core_.sample(batch_size, out);
+    }
+    return py::make_tuple(obs, actions, rewards, next_obs, terminated, weights, ids);
+  }
+
+  void update_priorities(py::handle index, py::handle td_error) {
+    const auto ids = id_column(index, "index");
+    const auto errors = float64_column(td_error, ids.shape(0), "td_error");
+    py::gil_scoped_release release;
+    core_.update_priorities(ids.shape(0), as_ids(ids), errors.data());
+  }
+
+  py::array_t<double> priorities(py::handle index) const {
+    const auto ids = id_column(index, "index");
+    py::array_t<double> out(ids.shape(0));
+    core_.priorities(ids.shape(0), as_ids(ids), out.mutable_data());
+    return out;
+  }
+
+  py::array_t<int64_t> replay_counts(const std::string& kind) const {
+    const CountKind k = parse_count_kind(kind);
+    py::array_t<int64_t> out(core_.count_entries(k));
+    core_.copy_replay_counts(k, out.mutable_data());
+    return out;
+  }
+
+  py::array_t<uint64_t> keys(const std::string& kind) const {
+    const CountKind k = parse_count_kind(kind);
+    py::array_t<uint64_t> out(core_.count_entries(k));
+    core_.copy_keys(k, out.mutable_data());
+    return out;
+  }
+
+  py::array_t<uint64_t> state_keys(py::handle index) const {
+    const auto ids = id_column(index, "index");
+    py::array_t<uint64_t> out(ids.shape(0));
+    core_.state_keys(ids.shape(0), as_ids(ids), out.mutable_data());
+    return out;
+  }
+
+  // The stored transitions with the given live ids, as (obs, action, reward, next_obs, terminated, truncated).
+  py::tuple get(py::handle index) const {
+    const auto ids = id_column(index, "index");
+    const py::ssize_t rows = ids.shape(0);
+    Shape frame_shape{rows};
+    frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());
+    py::array obs(numpy_dtype(dtype_), frame_shape);
+    py::array next_obs(numpy_dtype(dtype_), frame_shape);
+    py::array_t<int64_t> actions(rows);
+    py::array_t<float> rewards(rows);
+    py::array_t<bool> terminated(rows);
+    py::array_t<bool> truncated(rows);
+    core_.read(rows, as_ids(ids), static_cast<uint8_t*>(obs.mutable_data()),
+               static_cast<uint8_t*>(next_obs.mutable_data()), actions.mutable_data(), rewards.mutable_data(),
+               terminated.mutable_data(), truncated.mutable_data());
+    return py::make_tuple(obs, actions, rewards, next_obs, terminated, truncated);
+  }
+
+  const ReplayBuffer& core() const { return core_; }
+  ReplayBuffer& core() { return core_; }
+  const Shape& obs_shape() const { return obs_shape_; }
+  py::dtype obs_dtype() const { return numpy_dtype(dtype_); }
+
+ private:
+  static ReplayConfig make_config(const std::string& sampler, int64_t capacity, const Shape& obs_shape, ObsDtype dtype,
+                                  int64_t num_envs, uint64_t seed, double alpha, double beta, double eps,
+                                  double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors) {
+    ReplayConfig c;
+    c.sampler = parse_sampler(sampler);
+    c.capacity = capacity;
+    c.features = 1;
+    for (const auto dim : obs_shape) {
+      if (dim <= 0) throw py::value_error("obs_shape: expected positive dimensions, got " + shape_str(obs_shape));
+      c.features *= dim;
+    }
+    c.dtype = dtype;
+    c.num_envs = num_envs;
+    c.seed = seed;
+    c.alpha = alpha;
+    c.beta = beta;
+    c.eps = eps;
+    c.mix_ratio = mix_ratio;
+    c.mix_with = parse_mix_with(mix_with);
+    c.n_initial = n_initial;
+    c.max_predecessors = max_predecessors;
+    return c;
+  }
+
+  Shape obs_shape_;
+  ObsDtype dtype_;
+  ReplayBuffer core_;
+};
+
+}  // namespace
+
+void bind_replay_buffer(py::module_& m) {
+  py::class_<PyReplay>(m, "ReplayCore", "The C++ replay buffer behind replaycore's buffer classes.")
+      .def(py::init<const std::string&, int64_t, const Shape&, const py::object&, int64_t, uint64_t,
+                    std::shared_ptr<StateEncoder>, double, double, double, double, const std::string&, int, int>(),
+           py::arg("sampler"), py::arg("capacity"), py::arg("obs_shape"), py::arg("obs_dtype"), py::arg("num_envs"),
+           py::arg("seed"), py::arg("encoder").none(true), py::arg("alpha"), py::arg("beta"), py::arg("eps"),
+           py::arg("mix_ratio"), py::arg("mix_with"), py::arg("n_initial"), py::arg("max_predecessors"))
+      .def("add", &PyReplay::add, py::arg("obs"), py::arg("action"), py::arg("reward"), py::arg("next_obs"),
+           py::arg("terminated"), py::arg("truncated") = false)
+      .def("add_batch", &PyReplay::add_batch, py::arg("obs"), py::arg("action"), py::arg("reward"),
+           py::arg("next_obs"), py::arg("terminated"), py::arg("truncated") = py::none())
+      .def("sample", &PyReplay::sample, py::arg("batch_size"))
+      .def("update_priorities", &PyReplay::update_priorities, py::arg("index"), py::arg("td_error"))
+      .def("priorities", &PyReplay::priorities, py::arg("index"))
+      .def("replay_counts", &PyReplay::replay_counts, py::arg("kind"))
+      .def("keys", &PyReplay::keys, py::arg("kind"))
+      .def("state_keys", &PyReplay::state_keys, py::arg("index"))
+      .def("get", &PyReplay::get, py::arg("index"))
+      .def("__len__", [](const PyReplay& self) { return self.core().size(); })
+      .def_property_readonly("capacity", [](const PyReplay& self) { return self.core().capacity(); })
+      .def_property_readonly("obs_shape", [](const PyReplay& self) { return py::tuple(py::cast(self.obs_shape())); })
+      .def_property_readonly("obs_dtype", &PyReplay::obs_dtype)
+      .def_property("beta", [](const PyReplay& self) { return self.core().beta(); },
+                    [](PyReplay& self, double beta) { self.core().set_beta(beta); })
+      .def_property_readonly("max_priority", [](const PyReplay& self) { return self.core().max_priority(); })
+      .def_property_readonly("num_states", [](const PyReplay& self) { return self.core().num_states(); })
+      .def_property_readonly("num_state_actions", [](const PyReplay& self) { return self.core().num_state_actions(); })
+      .def_property_readonly("num_terminal_states",
+                             [](const PyReplay& self) { return self.core().num_terminal_states(); })
+      .def_property_readonly("graph_nodes", [](const PyReplay& self) { return self.core().graph_nodes(); })
+      .def_property_readonly("graph_edges", [](const PyReplay& self) { return self.core().graph_edges(); })
+      .def_property_readonly("oldest_index", [](const PyReplay& self) { return self.core().oldest_id(); })
+      .def_property_readonly("total_added", [](const PyReplay& self) { return self.core().total_added(); })
+      .def_property_readonly("pooled_frames", [](const PyReplay& self) { return self.core().pooled_frames(); })
+      .def_property_readonly("observation_bytes",
+                             [](const PyReplay& self) { return self.core().observation_bytes(); })
+      .def_property_readonly("encoder", [](const PyReplay& self) { return self.core().encoder(); });
+}
+
+}  // namespace replaycore::bindings

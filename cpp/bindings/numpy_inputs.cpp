@@ -1,0 +1,113 @@
+#include "numpy_inputs.hpp"
+
+namespace replaycore::bindings {
+
+std::string shape_str(const Shape& shape) {
+  std::string out = "(";
+  for (size_t i = 0; i < shape.size(); ++i) {
+    if (i) out += ", ";
+    out += std::to_string(shape[i]);
+  }
+  if (shape.size() == 1) out += ",";
+  return out + ")";
+}
+
+namespace {
+Shape shape_of(const py::array& array) { return Shape(array.shape(), array.shape() + array.ndim()); }
+
+std::string dtype_str(const py::dtype& dtype) { return py::str(static_cast<const py::object&>(dtype)); }
+
+py::array as_ndarray(py::handle value, const char* name) {
+  if (py::isinstance<py::array>(value)) return py::reinterpret_borrow<py::array>(value);
+  try {
+    return py::module_::import("numpy").attr("asarray")(value);
+  } catch (py::error_already_set&) {
+    throw py::type_error(std::string(name) + ": expected an array-like value, got " +
+                         std::string(py::str(py::type::handle_of(value).attr("__name__"))));
+  }
+}
+
+// Checks the kind ('b', 'i', 'u', 'f') of an array against the allowed ones, then casts.
+template <typename T>
+py::array_t<T> column(py::handle value, py::ssize_t rows, const char* name, const char* kinds, const char* expected) {
+  py::array array = as_ndarray(value, name);
+  const char kind = array.dtype().kind();
+  if (std::string(kinds).find(kind) == std::string::npos) {
+    throw py::type_error(std::string(name) + ": expected " + expected + ", got dtype " + dtype_str(array.dtype()));
+  }
+  if (array.ndim() != 1 || array.shape(0) != rows) {
+    throw py::value_error(std::string(name) + ": expected shape " + shape_str({rows}) + ", got " +
+                          shape_str(shape_of(array)));
+  }
+  return py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(array);
+}
+}  // namespace
+
+py::dtype numpy_dtype(ObsDtype dtype) {
+  switch (dtype) {
+    case ObsDtype::uint8: return py::dtype::of<uint8_t>();
+    case ObsDtype::boolean: return py::dtype::of<bool>();
+    case ObsDtype::float32: return py::dtype::of<float>();
+  }
+  return py::dtype::of<uint8_t>();
+}
+
+ObsDtype obs_dtype_from(const py::dtype& dtype) {
+  if (dtype.equal(py::dtype::of<uint8_t>())) return ObsDtype::uint8;
+  if (dtype.equal(py::dtype::of<bool>())) return ObsDtype::boolean;
+  if (dtype.equal(py::dtype::of<float>())) return ObsDtype::float32;
+  throw py::type_error("obs_dtype: expected uint8, bool or float32, got " + dtype_str(dtype));
+}
+
+py::array observations(py::handle value, ObsDtype dtype, const Shape& shape, py::ssize_t rows, const char* name) {
+  const py::dtype expected_dtype = numpy_dtype(dtype);
+  py::array array;
+  if (py::isinstance<py::array>(value)) {
+    array = py::reinterpret_borrow<py::array>(value);
+    if (!array.dtype().equal(expected_dtype)) {
+      throw py::type_error(std::string(name) + ": expected dtype " + dtype_name(dtype) + ", got " +
+                           dtype_str(array.dtype()));
+    }
+  } else {
+    try {
+      array = py::module_::import("numpy").attr("asarray")(value, expected_dtype);
+    } catch (py::error_already_set& error) {
+      throw py::type_error(std::string(name) + ": expected an array of dtype " + dtype_name(dtype) + ", got " +
+                           std::string(py::str(py::type::handle_of(value).attr("__name__"))) + " (" +
+                           error.what() + ")");
+    }
+  }
+  const Shape given = shape_of(array);
+  Shape expected = shape;
+  if (rows == kAnyRows) expected.insert(expected.begin(), given.empty() ? 0 : given[0]);
+  else if (rows != kSingle) expected.insert(expected.begin(), rows);
+  if (given != expected) {
+    std::string wanted = shape_str(expected);
+    if (rows == kAnyRows) {
+      wanted = "(batch";
+      for (const py::ssize_t dim : shape) wanted += ", " + std::to_string(dim);
+      wanted += shape.empty() ? ",)" : ")";
+    }
+    throw py::value_error(std::string(name) + ": expected shape " + wanted + ", got " + shape_str(given));
+  }
+  if (!(array.flags() & py::array::c_style)) array = py::array::ensure(array, py::array::c_style);
+  return array;
+}
+
+py::array_t<int64_t> int64_column(py::handle value, py::ssize_t rows, const char* name) {
+  return column<int64_t>(value, rows, name, "iu", "integers");
+}
+
+py::array_t<float> float32_column(py::handle value, py::ssize_t rows, const char* name) {
+  return column<float>(value, rows, name, "iuf", "real numbers");
+}
+
+py::array_t<double> float64_column(py::handle value, py::ssize_t rows, const char* name) {
+  return column<double>(value, rows, name, "iuf", "real numbers");
+}
+
+py::array_t<bool> bool_column(py::handle value, py::ssize_t rows, const char* name) {
+  return column<bool>(value, rows, name, "biu", "booleans");
+}
+
+}  // namespace replaycore::bindings

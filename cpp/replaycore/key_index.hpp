@@ -1,0 +1,72 @@
+#pragma once
+// Buckets of slots grouped by a 64-bit key, with a dense array of the keys present.
+//
+// Invariants (eager, never lazy):
+//  * every present slot sits in exactly one bucket, at position pos_in_bucket_[slot];
+//  * a key is present iff its bucket holds at least one slot; dense_ lists exactly the
+//    present keys' buckets, and bucket.dense_pos is the bucket's position there;
+//  * bucket ids are < capacity (there are never more buckets than present slots).
+// insert and erase are O(1) expected (one hash-map operation, swap-removes with back-pointers);
+// a uniform draw over keys, then over the slots of that key, is O(1).
+//
+// Used for the USR state index, the USAR state-action index, TER's terminal set and the two
+// levels of TER's reverse graph. Each bucket also carries a replay counter.
+#include <cstdint>
+#include <unordered_map>
+#include <vector>
+
+#include "rng.hpp"
+
+namespace replaycore {
+
+class KeyIndex {
+ public:
+  static constexpr int32_t kAbsent = -1;
+
+  explicit KeyIndex(int64_t capacity);
+
+  // Adds a slot that is not present. Returns the id of the key's bucket and, in
+  // `created`, whether the key was new.
+  int32_t insert(int64_t slot, uint64_t key, bool* created = nullptr);
+  // Removes a present slot. Returns the bucket id the slot left, and in `removed`
+  // whether the key disappeared with it.
+  int32_t erase(int64_t slot, bool* removed = nullptr);
+
+  bool contains(int64_t slot) const { return bucket_of_slot_[static_cast<size_t>(slot)] != kAbsent; }
+  int64_t num_keys() const { return static_cast<int64_t>(dense_.size()); }
+  int64_t num_slots() const { return num_slots_; }
+
+  // Uniform key, then a uniform slot of that key. Requires num_keys() > 0.
+  int64_t draw_slot(Rng& rng) const;
+  // Uniform slot among those of one bucket.
+  int64_t draw_slot_in(int32_t bucket, Rng& rng) const;
+
+  int32_t find(uint64_t key) const;  // bucket id, or kAbsent
+  int32_t bucket_of_slot(int64_t slot) const { return bucket_of_slot_[static_cast<size_t>(slot)]; }
+  uint64_t key_of_slot(int64_t slot) const { return buckets_[static_cast<size_t>(bucket_of_slot(slot))].key; }
+  uint64_t key_at(int64_t dense_position) const;
+  const std::vector<int32_t>& slots_of(int32_t bucket) const { return buckets_[static_cast<size_t>(bucket)].slots; }
+
+  void record_replay(int64_t slot) { ++buckets_[static_cast<size_t>(bucket_of_slot(slot))].replays; }
+  // One entry per present key, in dense order.
+  void copy_keys(uint64_t* out) const;
+  void copy_replay_counts(int64_t* out) const;
+
+ private:
+  struct Bucket {
+    uint64_t key = 0;
+    int32_t dense_pos = kAbsent;
+    int64_t replays = 0;
+    std::vector<int32_t> slots;
+  };
+
+  std::unordered_map<uint64_t, int32_t> bucket_of_key_;
+  std::vector<Bucket> buckets_;
+  std::vector<int32_t> free_buckets_;
+  std::vector<int32_t> dense_;
+  std::vector<int32_t> bucket_of_slot_;
+  std::vector<int32_t> pos_in_bucket_;
+  int64_t num_slots_ = 0;
+};
+
+}  // namespace replaycore

@@ -1,0 +1,351 @@
+#include "replay_buffer.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "hashing.hpp"
+
+namespace replaycore {
+
+namespace {
+using Lock = std::lock_guard<std::mutex>;
+
+uint64_t state_action_key(uint64_t state_key, int64_t action) {
+  return hash_combine(state_key, static_cast<uint64_t>(action));
+}
+
+void check_config(const ReplayConfig& c, bool has_encoder) {
+  auto fail = [](const std::string& message) { throw std::invalid_argument(message); };
+  if (c.capacity <= 0) fail("capacity must be a positive integer, got " + std::to_string(c.capacity));
+  if (c.features <= 0) fail("observations must have at least one element");
+  if (c.num_envs <= 0 || c.num_envs > c.capacity) {
+    fail("num_envs must be in [1, capacity], got " + std::to_string(c.num_envs));
+  }
+  if (!(c.alpha >= 0.0) || !std::isfinite(c.alpha)) fail("alpha must be a finite number >= 0");
+  if (!(c.beta >= 0.0) || !std::isfinite(c.beta)) fail("beta must be a finite number >= 0");
+  if (!(c.eps > 0.0) || !std::isfinite(c.eps)) fail("eps must be a finite number > 0");
+  if (!(c.mix_ratio >= 0.0 && c.mix_ratio <= 1.0)) fail("mix_ratio must be in [0, 1]");
+  if (c.n_initial < 1) fail("n_initial must be >= 1, got " + std::to_string(c.n_initial));
+  if (c.max_predecessors < 1) fail("max_predecessors must be >= 1, got " + std::to_string(c.max_predecessors));
+  const bool needs_encoder = c.sampler == SamplerKind::topological || c.sampler == SamplerKind::uniform_state ||
+                             c.sampler == SamplerKind::uniform_state_action;
+  if (needs_encoder && !has_encoder) fail("this sampler groups transitions by state and needs an encoder");
+}
+}  // namespace
+
+ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEncoder> encoder)
+    : config_((check_config(config, encoder != nullptr), config)),
+      encoder_(std::move(encoder)),
+      frame_bytes_(config.features * static_cast<int64_t>(itemsize(config.dtype))),
+      ring_(config.capacity, frame_bytes_, config.num_envs),
+      rng_(config.seed),
+      transition_replays_(static_cast<size_t>(config.capacity), 0) {
+  const int64_t n = config.capacity;
+  if (encoder_) {
+    encoder_->bind_features(config.features);
+    states_ = std::make_unique<KeyIndex>(n);
+    state_actions_ = std::make_unique<KeyIndex>(n);
+  }
+  const bool topological = config.sampler == SamplerKind::topological;
+  if (config.sampler == SamplerKind::prioritized || (topological && config.mix_with == MixWith::prioritized)) {
+    tree_ = std::make_unique<SumTree>(n);
+    priorities_.assign(static_cast<size_t>(n), 0.0);
+  }
+  if (topological) {
+    graph_ = std::make_unique<ReverseGraph>(n);
+    terminals_ = std::make_unique<KeyIndex>(n);
+    search_ = std::make_unique<TopologicalSearch>(config.n_initial, config.max_predecessors);
+  }
+}
+
+int64_t ReplayBuffer::size() const {
+  Lock lock(mutex_);
+  return ring_.size();
+}
+
+void ReplayBuffer::evict_oldest() {
+  const int64_t slot = ring_.slot_of(ring_.oldest_id());
+  if (states_) {
+    states_->erase(slot);
+    state_actions_->erase(slot);
+  }
+  if (tree_) tree_->clear(slot);
+  if (graph_) {
+    graph_->erase(slot);
+    if (terminals_->contains(slot)) terminals_->erase(slot);
+  }
+}
+
+void ReplayBuffer::index_new(uint64_t id, uint64_t state_key, uint64_t next_key) {
+  const int64_t slot = ring_.slot_of(id);
+  transition_replays_[static_cast<size_t>(slot)] = 0;
+  if (states_) {
+    states_->insert(slot, state_key);
+    state_actions_->insert(slot, state_action_key(state_key, ring_.action(slot)));
+  }
+  if (tree_) {  // new transitions get the largest priority seen so far
+    priorities_[static_cast<size_t>(slot)] = max_priority_;
+    tree_->set(slot, std::pow(max_priority_, config_.alpha));
+  }
+  if (graph_) {
+    graph_->insert(slot, state_key, next_key);
+    if (ring_.terminated(slot)) terminals_->insert(slot, next_key);  // truncation is not terminal
+  }
+}
+
+void ReplayBuffer::add(int64_t count, const uint8_t* obs, const uint8_t* next_obs, const int64_t* actions,
+                       const float* rewards, const bool* terminated, const bool* truncated) {
+  if (count <= 0) return;
+  Lock lock(mutex_);
+  const size_t n = static_cast<size_t>(count);
+  key_scratch_.assign(n, 0);
+  next_key_scratch_.assign(n, 0);
+  if (encoder_) encoder_->encode(obs, config_.dtype, count, key_scratch_.data());  // one product per batch
+  if (graph_) encoder_->encode(next_obs, config_.dtype, count, next_key_scratch_.data());
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  for (size_t i = 0; i < n; ++i) {
+    if (ring_.full()) evict_oldest();
+    const uint64_t id = ring_.append(obs + i * bytes, next_obs + i * bytes, actions[i], rewards[i], terminated[i],
+                                     truncated ? truncated[i] : false);
+    index_new(id, key_scratch_[i], next_key_scratch_[i]);
+  }
+}
+
+void ReplayBuffer::draw_uniform(int64_t count, uint64_t* ids, float* weights) {
+  const uint64_t oldest = ring_.oldest_id();
+  const uint64_t live = static_cast<uint64_t>(ring_.size());
+  for (int64_t i = 0; i < count; ++i) {
+    ids[i] = oldest + rng_.below(live);
+    weights[i] = 1.0f;
+  }
+}
+
+void ReplayBuffer::draw_prioritized(int64_t count, uint64_t* ids, float* weights) {
+  // Stratified: one draw in each of `count` equal slices of the total mass.
+  const double total = tree_->total();
+  const double slice = total / static_cast<double>(count);
+  // w_i = (N P(i))^-beta / max_j (N P(j))^-beta = (p_i^alpha / min_j p_j^alpha)^-beta.
+  const double min_leaf = tree_->min();
+  for (int64_t i = 0; i < count; ++i) {
+    double mass = (static_cast<double>(i) + rng_.uniform()) * slice;
+    if (mass >= total) mass = std::nextafter(total, 0.0);
+    const int64_t slot = tree_->find_prefix(mass);
+    ids[i] = ring_.id_of_slot(slot);
+    weights[i] = static_cast<float>(std::pow(tree_->get(slot) / min_leaf, -config_.beta));
+  }
+}
+
+void ReplayBuffer::draw(int64_t count, uint64_t* ids, float* weights) {
+  switch (config_.sampler) {
+    case SamplerKind::uniform: draw_uniform(count, ids, weights); return;
+    case SamplerKind::prioritized: draw_prioritized(count, ids, weights); return;
+    case SamplerKind::uniform_state:
+    case SamplerKind::uniform_state_action: {
+      const KeyIndex& index = config_.sampler == SamplerKind::uniform_state ? *states_ : *state_actions_;
+      for (int64_t i = 0; i < count; ++i) {
+        ids[i] = ring_.id_of_slot(index.draw_slot(rng_));
+        weights[i] = 1.0f;
+      }
+      return;
+    }
+    case SamplerKind::topological: {
+      const int64_t mixed = std::llround(static_cast<double>(count) * config_.mix_ratio);
+      const int64_t searched = count - mixed;
+      id_scratch_.clear();
+      search_->draw(searched, *graph_, *terminals_, ring_, rng_, id_scratch_);
+      for (int64_t i = 0; i < searched; ++i) {
+        ids[i] = id_scratch_[static_cast<size_t>(i)];
+        weights[i] = 1.0f;
+      }
+      if (mixed > 0) {
+        if (tree_) {
+          draw_prioritized(mixed, ids + searched, weights + searched);
+        } else {
+          draw_uniform(mixed, ids + searched, weights + searched);
+        }
+      }
+      return;
+    }
+  }
+}
+
+void ReplayBuffer::record_replays(int64_t count, const uint64_t* ids) {
+  for (int64_t i = 0; i < count; ++i) {
+    const int64_t slot = ring_.slot_of(ids[i]);
+    ++transition_replays_[static_cast<size_t>(slot)];
+    if (states_) {
+      states_->record_replay(slot);
+      state_actions_->record_replay(slot);
+    }
+  }
+}
+
+void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
+  if (count <= 0) throw std::invalid_argument("batch_size must be a positive integer, got " + std::to_string(count));
+  Lock lock(mutex_);
+  if (ring_.size() == 0) throw std::invalid_argument("cannot sample from an empty buffer; add transitions first");
+  draw(count, out.ids, out.weights);
+  record_replays(count, out.ids);
+  ring_.gather(out.ids, count, out.obs, out.next_obs, out.actions, out.rewards, out.terminated, nullptr);
+}
+
+void ReplayBuffer::read(int64_t count, const uint64_t* ids, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
+                        float* rewards, bool* terminated, bool* truncated) const {
+  Lock lock(mutex_);
+  check_live(count, ids);
+  ring_.gather(ids, count, obs, next_obs, actions, rewards, terminated, truncated);
+}
+
+void ReplayBuffer::check_live(int64_t count, const uint64_t* ids) const {
+  for (int64_t i = 0; i < count; ++i) {
+    if (!ring_.is_live(ids[i])) {
+      throw std::invalid_argument("index " + std::to_string(ids[i]) + " (position " + std::to_string(i) +
+                                  ") is not a live transition; live indices are [" +
+                                  std::to_string(ring_.oldest_id()) + ", " + std::to_string(ring_.total_added()) +
+                                  ")");
+    }
+  }
+}
+
+void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const double* td_errors) {
+  Lock lock(mutex_);
+  check_live(count, ids);
+  for (int64_t i = 0; i < count; ++i) {
+    if (!std::isfinite(td_errors[i])) {
+      throw std::invalid_argument("td_error must be finite, got " + std::to_string(td_errors[i]) + " at position " +
+                                  std::to_string(i));
+    }
+  }
+  if (!tree_) return;
+  for (int64_t i = 0; i < count; ++i) {
+    const int64_t slot = ring_.slot_of(ids[i]);
+    const double priority = std::fabs(td_errors[i]) + config_.eps;
+    priorities_[static_cast<size_t>(slot)] = priority;
+    tree_->set(slot, std::pow(priority, config_.alpha));
+    if (priority > max_priority_) max_priority_ = priority;
+  }
+}
+
+double ReplayBuffer::beta() const {
+  Lock lock(mutex_);
+  return config_.beta;
+}
+
+void ReplayBuffer::set_beta(double beta) {
+  if (!(beta >= 0.0) || !std::isfinite(beta)) throw std::invalid_argument("beta must be a finite number >= 0");
+  Lock lock(mutex_);
+  config_.beta = beta;
+}
+
+double ReplayBuffer::max_priority() const {
+  Lock lock(mutex_);
+  return max_priority_;
+}
+
+void ReplayBuffer::priorities(int64_t count, const uint64_t* ids, double* out) const {
+  Lock lock(mutex_);
+  if (!tree_) throw std::invalid_argument("this buffer keeps no priorities");
+  check_live(count, ids);
+  for (int64_t i = 0; i < count; ++i) out[i] = priorities_[static_cast<size_t>(ring_.slot_of(ids[i]))];
+}
+
+void ReplayBuffer::require_encoder(const char* what) const {
+  if (!encoder_) {
+    throw std::invalid_argument(std::string(what) + " needs state keys, but this buffer was built with encoder=None");
+  }
+}
+
+int64_t ReplayBuffer::num_states() const {
+  Lock lock(mutex_);
+  require_encoder("num_states");
+  return states_->num_keys();
+}
+
+int64_t ReplayBuffer::num_state_actions() const {
+  Lock lock(mutex_);
+  require_encoder("num_state_actions");
+  return state_actions_->num_keys();
+}
+
+int64_t ReplayBuffer::num_terminal_states() const {
+  Lock lock(mutex_);
+  return terminals_ ? terminals_->num_keys() : 0;
+}
+
+int64_t ReplayBuffer::graph_nodes() const {
+  Lock lock(mutex_);
+  return graph_ ? graph_->num_nodes() : 0;
+}
+
+int64_t ReplayBuffer::graph_edges() const {
+  Lock lock(mutex_);
+  return graph_ ? graph_->num_edges() : 0;
+}
+
+uint64_t ReplayBuffer::oldest_id() const {
+  Lock lock(mutex_);
+  return ring_.oldest_id();
+}
+
+uint64_t ReplayBuffer::total_added() const {
+  Lock lock(mutex_);
+  return ring_.total_added();
+}
+
+int64_t ReplayBuffer::pooled_frames() const {
+  Lock lock(mutex_);
+  return ring_.pooled_frames();
+}
+
+int64_t ReplayBuffer::observation_bytes() const {
+  Lock lock(mutex_);
+  return ring_.observation_bytes();
+}
+
+const KeyIndex& ReplayBuffer::index_for(CountKind kind) const {
+  require_encoder(kind == CountKind::state ? "state counts" : "state-action counts");
+  return kind == CountKind::state ? *states_ : *state_actions_;
+}
+
+int64_t ReplayBuffer::count_entries(CountKind kind) const {
+  Lock lock(mutex_);
+  if (kind == CountKind::transition) return ring_.size();
+  return index_for(kind).num_keys();
+}
+
+void ReplayBuffer::copy_replay_counts(CountKind kind, int64_t* out) const {
+  Lock lock(mutex_);
+  if (kind == CountKind::transition) {
+    const uint64_t oldest = ring_.oldest_id();
+    for (int64_t i = 0; i < ring_.size(); ++i) {
+      out[i] = transition_replays_[static_cast<size_t>(ring_.slot_of(oldest + static_cast<uint64_t>(i)))];
+    }
+    return;
+  }
+  index_for(kind).copy_replay_counts(out);
+}
+
+void ReplayBuffer::copy_keys(CountKind kind, uint64_t* out) const {
+  Lock lock(mutex_);
+  if (kind == CountKind::transition) {
+    const uint64_t oldest = ring_.oldest_id();
+    for (int64_t i = 0; i < ring_.size(); ++i) out[i] = oldest + static_cast<uint64_t>(i);
+    return;
+  }
+  index_for(kind).copy_keys(out);
+}
+
+void ReplayBuffer::state_keys(int64_t count, const uint64_t* ids, uint64_t* out) const {
+  Lock lock(mutex_);
+  require_encoder("state_keys");
+  check_live(count, ids);
+  for (int64_t i = 0; i < count; ++i) out[i] = states_->key_of_slot(ring_.slot_of(ids[i]));
+}
+
+Rng::State ReplayBuffer::rng_state() const {
+  Lock lock(mutex_);
+  return rng_.state();
+}
+
+}  // namespace replaycore

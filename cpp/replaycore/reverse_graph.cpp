@@ -1,0 +1,58 @@
+#include "reverse_graph.hpp"
+
+#include <algorithm>
+#include <utility>
+
+#include "hashing.hpp"
+
+namespace replaycore {
+
+namespace {
+uint64_t edge_key(uint64_t next_key, uint64_t state_key) { return hash_combine(next_key, state_key); }
+}  // namespace
+
+ReverseGraph::ReverseGraph(int64_t capacity)
+    : edges_(capacity), nodes_(capacity), state_key_of_slot_(static_cast<size_t>(capacity), 0) {}
+
+void ReverseGraph::insert(int64_t slot, uint64_t state_key, uint64_t next_key) {
+  bool new_edge = false;
+  const int32_t edge = edges_.insert(slot, edge_key(next_key, state_key), &new_edge);
+  if (new_edge) nodes_.insert(edge, next_key);
+  state_key_of_slot_[static_cast<size_t>(slot)] = state_key;
+}
+
+void ReverseGraph::erase(int64_t slot) {
+  bool edge_gone = false;
+  const int32_t edge = edges_.erase(slot, &edge_gone);
+  if (edge_gone) nodes_.erase(edge);
+}
+
+int64_t ReverseGraph::in_degree(uint64_t key) const {
+  const int32_t node = nodes_.find(key);
+  return node == KeyIndex::kAbsent ? 0 : static_cast<int64_t>(nodes_.slots_of(node).size());
+}
+
+void ReverseGraph::expand(uint64_t key, int max_predecessors, Rng& rng, std::vector<Predecessor>& out) const {
+  const int32_t node = nodes_.find(key);
+  if (node == KeyIndex::kAbsent) return;
+  const std::vector<int32_t>& incoming = nodes_.slots_of(node);  // edge bucket ids
+  const size_t degree = incoming.size();
+  const size_t take = std::min(degree, static_cast<size_t>(max_predecessors));
+  auto emit = [&](int32_t edge) {
+    const int64_t slot = edges_.draw_slot_in(edge, rng);
+    out.push_back({state_key_of_slot(slot), slot});
+  };
+  if (take == 1) {
+    emit(incoming[static_cast<size_t>(rng.below(degree))]);
+    return;
+  }
+  // Partial Fisher-Yates over a copy: `take` distinct edges, uniformly.
+  std::vector<int32_t> pool(incoming.begin(), incoming.end());
+  for (size_t i = 0; i < take; ++i) {
+    const size_t j = i + static_cast<size_t>(rng.below(degree - i));
+    std::swap(pool[i], pool[j]);
+    emit(pool[i]);
+  }
+}
+
+}  // namespace replaycore

@@ -1,0 +1,50 @@
+#pragma once
+// TER's backward breadth-first sweep (Hong et al., 2021; details in DESIGN.md).
+// A sweep starts from min(n_initial, |terminal keys|) distinct terminal nodes drawn uniformly,
+// or from random graph nodes when no terminal transition is live. Expanding a node draws up
+// to max_predecessors distinct predecessor nodes, queues one transition on each of those
+// edges and queues the predecessor nodes. Each node is expanded at most once per sweep.
+// The frontier, the expanded set and the queue of drawn transitions persist across draw()
+// calls; a new sweep starts when the frontier and the queue are both exhausted.
+// Transitions are queued by global id, so one that is evicted while queued is skipped.
+// Each expansion is O(max_predecessors) expected; draw(n) is O(n) amortised.
+#include <cstdint>
+#include <deque>
+#include <unordered_set>
+#include <vector>
+
+#include "key_index.hpp"
+#include "reverse_graph.hpp"
+#include "rng.hpp"
+#include "transition_ring.hpp"
+
+namespace replaycore {
+
+class TopologicalSearch {
+ public:
+  TopologicalSearch(int n_initial, int max_predecessors);
+
+  // Appends `count` ids of live transitions in search order to `out`.
+  // `terminals` holds the terminated transitions keyed by their next-state key; `ring`
+  // translates slots to ids and tells which ids are live. Requires a non-empty graph.
+  void draw(int64_t count, const ReverseGraph& graph, const KeyIndex& terminals, const TransitionRing& ring,
+            Rng& rng, std::vector<uint64_t>& out);
+
+  void reset();
+  int64_t sweeps_started() const { return sweeps_; }
+  int64_t queued() const { return static_cast<int64_t>(queued_ids_.size()); }
+  int64_t frontier_size() const { return static_cast<int64_t>(frontier_.size()); }
+
+ private:
+  void start_sweep(const ReverseGraph& graph, const KeyIndex& terminals, Rng& rng);
+
+  int n_initial_;
+  int max_predecessors_;
+  std::deque<uint64_t> frontier_;          // node keys waiting for expansion
+  std::unordered_set<uint64_t> expanded_;  // node keys expanded in this sweep
+  std::deque<uint64_t> queued_ids_;        // drawn transitions not yet handed out
+  std::vector<ReverseGraph::Predecessor> scratch_;
+  int64_t sweeps_ = 0;
+};
+
+}  // namespace replaycore

@@ -1,0 +1,120 @@
+#include "transition_ring.hpp"
+
+#include <cstring>
+#include <stdexcept>
+
+namespace replaycore {
+
+TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs)
+    : capacity_(capacity), frame_bytes_(frame_bytes), num_envs_(num_envs), num_frames_(capacity + num_envs) {
+  if (capacity <= 0) throw std::invalid_argument("capacity must be positive");
+  if (frame_bytes <= 0) throw std::invalid_argument("observations must have at least one byte");
+  if (num_envs <= 0 || num_envs > capacity) throw std::invalid_argument("num_envs must be in [1, capacity]");
+  frames_.reset(new uint8_t[static_cast<size_t>(num_frames_ * frame_bytes_)]);
+  next_frame_.assign(static_cast<size_t>(capacity), 0);
+  actions_.assign(static_cast<size_t>(capacity), 0);
+  rewards_.assign(static_cast<size_t>(capacity), 0.0f);
+  terminated_.assign(static_cast<size_t>(capacity), 0);
+  truncated_.assign(static_cast<size_t>(capacity), 0);
+}
+
+uint64_t TransitionRing::id_of_slot(int64_t slot) const {
+  const uint64_t cap = static_cast<uint64_t>(capacity_);
+  const uint64_t oldest = oldest_id();
+  const uint64_t offset = (static_cast<uint64_t>(slot) + cap - oldest % cap) % cap;
+  return oldest + offset;
+}
+
+int64_t TransitionRing::take_pool_frame() {
+  ++pooled_in_use_;
+  if (!free_pool_frames_.empty()) {
+    const int64_t frame = free_pool_frames_.back();
+    free_pool_frames_.pop_back();
+    return frame;
+  }
+  const int64_t frame = static_cast<int64_t>(pool_.size()) / frame_bytes_;
+  pool_.resize(pool_.size() + static_cast<size_t>(frame_bytes_));
+  return frame;
+}
+
+const uint8_t* TransitionRing::frame_ptr(int64_t frame_ref) const {
+  if (frame_ref < num_frames_) return frames_.get() + frame_ref * frame_bytes_;
+  return pool_.data() + (frame_ref - num_frames_) * frame_bytes_;
+}
+
+const uint8_t* TransitionRing::obs_frame(uint64_t id) const {
+  return frame_ptr(static_cast<int64_t>(id % static_cast<uint64_t>(num_frames_)));
+}
+
+const uint8_t* TransitionRing::next_obs_frame(uint64_t id) const {
+  return frame_ptr(next_frame_[static_cast<size_t>(slot_of(id))]);
+}
+
+uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int64_t action, float reward,
+                                bool terminated, bool truncated, bool* obs_shared) {
+  const uint64_t id = total_;
+  const int64_t slot = slot_of(id);
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  const uint64_t frames = static_cast<uint64_t>(num_frames_);
+  const uint64_t envs = static_cast<uint64_t>(num_envs_);
+
+  if (full()) {  // evict the oldest transition, which lives in this slot
+    const int64_t old_next = next_frame_[static_cast<size_t>(slot)];
+    if (old_next >= num_frames_) {
+      free_pool_frames_.push_back(old_next - num_frames_);
+      --pooled_in_use_;
+    }
+  }
+  const int64_t size_after = full() ? size_ : size_ + 1;
+
+  // Frame of this obs: holds the provisional next_obs of transition id - num_envs, which
+  // stays live after this append iff size_after > num_envs.
+  const int64_t obs_frame = static_cast<int64_t>(id % frames);
+  bool shared = false;
+  if (id >= envs && size_after > num_envs_) {
+    const int64_t previous_slot = slot_of(id - envs);
+    if (std::memcmp(ring_frame(obs_frame), obs, bytes) == 0) {
+      shared = true;
+    } else {
+      const int64_t pool_frame = take_pool_frame();
+      std::memcpy(pool_.data() + pool_frame * frame_bytes_, ring_frame(obs_frame), bytes);
+      next_frame_[static_cast<size_t>(previous_slot)] = num_frames_ + pool_frame;
+    }
+  }
+  if (!shared) std::memcpy(ring_frame(obs_frame), obs, bytes);
+
+  // Frame for next_obs: it held the obs of the transition just evicted (or nothing yet).
+  const int64_t next_frame = static_cast<int64_t>((id + envs) % frames);
+  std::memcpy(ring_frame(next_frame), next_obs, bytes);
+  next_frame_[static_cast<size_t>(slot)] = next_frame;
+
+  actions_[static_cast<size_t>(slot)] = action;
+  rewards_[static_cast<size_t>(slot)] = reward;
+  terminated_[static_cast<size_t>(slot)] = terminated ? 1 : 0;
+  truncated_[static_cast<size_t>(slot)] = truncated ? 1 : 0;
+  ++total_;
+  size_ = size_after;
+  if (obs_shared) *obs_shared = shared;
+  return id;
+}
+
+void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
+                            float* rewards, bool* terminated, bool* truncated) const {
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  for (int64_t i = 0; i < count; ++i) {
+    const uint64_t id = ids[i];
+    const size_t slot = static_cast<size_t>(slot_of(id));
+    if (obs) std::memcpy(obs + static_cast<size_t>(i) * bytes, obs_frame(id), bytes);
+    if (next_obs) std::memcpy(next_obs + static_cast<size_t>(i) * bytes, frame_ptr(next_frame_[slot]), bytes);
+    if (actions) actions[i] = actions_[slot];
+    if (rewards) rewards[i] = rewards_[slot];
+    if (terminated) terminated[i] = terminated_[slot] != 0;
+    if (truncated) truncated[i] = truncated_[slot] != 0;
+  }
+}
+
+int64_t TransitionRing::observation_bytes() const {
+  return num_frames_ * frame_bytes_ + static_cast<int64_t>(pool_.capacity());
+}
+
+}  // namespace replaycore

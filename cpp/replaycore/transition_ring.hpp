@@ -1,0 +1,86 @@
+#pragma once
+// Fixed-capacity FIFO ring of transitions (obs, action, reward, next_obs, terminated,
+// truncated) that stores an observation once when it is the next_obs of the previous step.
+//
+// Ids: transitions get global ids 0, 1, 2, ...; id g lives in slot g % capacity while
+// oldest_id() <= g < total_added(). Appending to a full ring evicts the oldest transition.
+//
+// Frames: a ring of F = capacity + num_envs observation frames. The obs of transition g is
+// frame g % F, and its next_obs is written, provisionally, to frame (g + num_envs) % F: the
+// frame that will hold the obs of transition g + num_envs, the next step of the same stream
+// when num_envs streams are added interleaved. When that obs equals the provisional frame
+// byte for byte, the frame is shared. When it differs (an episode ended, or a reset), the
+// provisional next_obs first moves to an overflow pool. The frame a new next_obs overwrites
+// always belongs to the transition being evicted.
+// Invariant: every live transition's obs and next_obs read back exactly as given; storage is
+// about one frame per transition plus one pooled frame per live episode end.
+// append and gather of one transition: O(frame bytes).
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace replaycore {
+
+class TransitionRing {
+ public:
+  TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs);
+
+  int64_t capacity() const { return capacity_; }
+  int64_t size() const { return size_; }
+  int64_t frame_bytes() const { return frame_bytes_; }
+  int64_t num_envs() const { return num_envs_; }
+  bool full() const { return size_ == capacity_; }
+  uint64_t total_added() const { return total_; }
+  uint64_t oldest_id() const { return total_ - static_cast<uint64_t>(size_); }
+  bool is_live(uint64_t id) const { return id < total_ && id >= oldest_id(); }
+  int64_t slot_of(uint64_t id) const { return static_cast<int64_t>(id % static_cast<uint64_t>(capacity_)); }
+  // The live id held in `slot` (requires slot < size()).
+  uint64_t id_of_slot(int64_t slot) const;
+
+  // Appends one transition; returns its id and whether obs shared the previous frame.
+  uint64_t append(const uint8_t* obs, const uint8_t* next_obs, int64_t action, float reward, bool terminated,
+                  bool truncated, bool* obs_shared = nullptr);
+
+  // Copies the given live transitions into c-contiguous outputs (any pointer may be null).
+  void gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions, float* rewards,
+              bool* terminated, bool* truncated) const;
+
+  const uint8_t* obs_frame(uint64_t id) const;
+  const uint8_t* next_obs_frame(uint64_t id) const;
+  int64_t action(int64_t slot) const { return actions_[static_cast<size_t>(slot)]; }
+  float reward(int64_t slot) const { return rewards_[static_cast<size_t>(slot)]; }
+  bool terminated(int64_t slot) const { return terminated_[static_cast<size_t>(slot)] != 0; }
+  bool truncated(int64_t slot) const { return truncated_[static_cast<size_t>(slot)] != 0; }
+
+  // Frames in the overflow pool that live transitions use (episode ends, resets).
+  int64_t pooled_frames() const { return pooled_in_use_; }
+  // Bytes reserved for observations: the frame ring plus the pool's high-water mark.
+  int64_t observation_bytes() const;
+
+ private:
+  uint8_t* ring_frame(int64_t frame) { return frames_.get() + frame * frame_bytes_; }
+  const uint8_t* frame_ptr(int64_t frame_ref) const;
+  int64_t take_pool_frame();
+
+  int64_t capacity_;
+  int64_t frame_bytes_;
+  int64_t num_envs_;
+  int64_t num_frames_;  // F = capacity + num_envs
+  int64_t size_ = 0;
+  uint64_t total_ = 0;
+
+  // Left uninitialised so untouched pages cost no resident memory.
+  std::unique_ptr<uint8_t[]> frames_;
+  std::vector<uint8_t> pool_;
+  std::vector<int64_t> free_pool_frames_;
+  int64_t pooled_in_use_ = 0;
+
+  // Per slot: where next_obs lives (< F: ring frame; >= F: pool frame ref - F).
+  std::vector<int64_t> next_frame_;
+  std::vector<int64_t> actions_;
+  std::vector<float> rewards_;
+  std::vector<uint8_t> terminated_;
+  std::vector<uint8_t> truncated_;
+};
+
+}  // namespace replaycore

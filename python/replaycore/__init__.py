@@ -1,0 +1,41 @@
+"""replaycore: fast replay buffers with a C++ core, and the sampling strategies of
+"Designing Experience Replay Algorithms for Off-Policy RL by Studying their Sampling
+Distributions": UER, PER, TER, USR and USAR.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from replaycore.batch import Batch, Transitions
+from replaycore.buffers import (
+    BUFFERS,
+    PrioritizedReplay,
+    ReplayBuffer,
+    TopologicalReplay,
+    UniformReplay,
+    UniformStateActionReplay,
+    UniformStateReplay,
+    make_buffer,
+)
+from replaycore.encoders import ExactHash, RandomProjection, StateEncoder
+
+try:
+    __version__ = version("replaycore")
+except PackageNotFoundError:  # pragma: no cover
+    __version__ = "0+unknown"
+
+__all__ = [
+    "BUFFERS",
+    "Batch",
+    "ExactHash",
+    "PrioritizedReplay",
+    "RandomProjection",
+    "ReplayBuffer",
+    "StateEncoder",
+    "TopologicalReplay",
+    "Transitions",
+    "UniformReplay",
+    "UniformStateActionReplay",
+    "UniformStateReplay",
+    "make_buffer",
+    "__version__",
+]

@@ -1,0 +1,20 @@
+"""The five replay buffers and make_buffer."""
+
+from replaycore.buffers.base import ReplayBuffer
+from replaycore.buffers.prioritized import PrioritizedReplay
+from replaycore.buffers.registry import BUFFERS, make_buffer
+from replaycore.buffers.topological import TopologicalReplay
+from replaycore.buffers.uniform import UniformReplay
+from replaycore.buffers.uniform_state import UniformStateReplay
+from replaycore.buffers.uniform_state_action import UniformStateActionReplay
+
+__all__ = [
+    "BUFFERS",
+    "PrioritizedReplay",
+    "ReplayBuffer",
+    "TopologicalReplay",
+    "UniformReplay",
+    "UniformStateActionReplay",
+    "UniformStateReplay",
+    "make_buffer",
+]

@@ -1,0 +1,204 @@
+"""The API every replaycore buffer shares; the subclasses only choose a sampler."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from replaycore import _validation as check
+from replaycore._extension import _core
+from replaycore.batch import Batch, Transitions
+from replaycore.encoders import RandomProjection, StateEncoder
+
+CountKind = Literal["transition", "state", "state_action"]
+
+# Defaults of the sampler options the core always takes; subclasses override what they use.
+_CORE_DEFAULTS: dict[str, Any] = dict(
+    alpha=0.6, beta=0.4, eps=1e-6, mix_ratio=0.5, mix_with="prioritized", n_initial=8, max_predecessors=1
+)
+
+
+class ReplayBuffer:
+    """A fixed-capacity FIFO replay buffer with a C++ core.
+
+    Parameters
+    ----------
+    capacity:
+        Maximum number of transitions; when full, adding evicts the oldest one.
+    obs_shape:
+        Shape of one observation.
+    obs_dtype:
+        ``np.uint8`` (default), ``np.bool_`` or ``np.float32``.
+    seed:
+        Seed of the sampling RNG (and of the default encoder); ``None`` draws one.
+    num_envs:
+        Number of environments whose steps are added interleaved (a vector env adding one
+        row per env with ``add_batch``). An observation that is the ``next_obs`` of the same
+        env's previous step is then stored once.
+    encoder:
+        How observations become state keys: a :class:`~replaycore.RandomProjection` or
+        :class:`~replaycore.ExactHash`. ``None`` means ``RandomProjection(seed=seed)``.
+    """
+
+    sampler: ClassVar[str] = ""
+    name: ClassVar[str] = ""
+
+    def __init__(
+        self,
+        capacity: int,
+        obs_shape: tuple[int, ...] | int,
+        obs_dtype: Any = np.uint8,
+        seed: int | None = None,
+        *,
+        num_envs: int = 1,
+        encoder: StateEncoder | None = None,
+        track_states: bool = True,
+        **sampler_options: Any,
+    ) -> None:
+        capacity = check.integer("capacity", capacity, minimum=1)
+        shape = check.obs_shape(obs_shape)
+        dtype = check.obs_dtype(obs_dtype)
+        self.seed = check.seed(seed)
+        num_envs = check.integer("num_envs", num_envs, minimum=1)
+        if num_envs > capacity:
+            raise ValueError(f"num_envs: expected at most capacity ({capacity}), got {num_envs}")
+        if encoder is not None and not isinstance(encoder, StateEncoder):
+            raise TypeError(
+                f"encoder: expected replaycore.RandomProjection, replaycore.ExactHash or None, "
+                f"got {type(encoder).__name__}"
+            )
+        if not track_states:
+            if encoder is not None:
+                raise ValueError("encoder: must be None when track_states=False")
+        elif encoder is None:
+            encoder = RandomProjection(seed=self.seed)
+        options = {**_CORE_DEFAULTS, **sampler_options}
+        self._core = _core.ReplayCore(
+            sampler=self.sampler,
+            capacity=capacity,
+            obs_shape=list(shape),
+            obs_dtype=dtype,
+            num_envs=num_envs,
+            seed=self.seed,
+            encoder=encoder,
+            **options,
+        )
+
+    # -- adding ---------------------------------------------------------------------------
+    def add(
+        self,
+        obs: ArrayLike,
+        action: int,
+        reward: float,
+        next_obs: ArrayLike,
+        terminated: bool,
+        truncated: bool = False,
+    ) -> None:
+        """Adds one transition. ``obs`` and ``next_obs`` must have ``obs_shape`` and ``obs_dtype``.
+
+        ``terminated`` marks a true end of episode (the value of ``next_obs`` is 0);
+        ``truncated`` marks a time limit, which is not terminal.
+        """
+        self._core.add(obs, action, reward, next_obs, terminated, truncated)
+
+    def add_batch(
+        self,
+        obs: ArrayLike,
+        action: ArrayLike,
+        reward: ArrayLike,
+        next_obs: ArrayLike,
+        terminated: ArrayLike,
+        truncated: ArrayLike | None = None,
+    ) -> None:
+        """Adds a batch of transitions, in row order; every argument has the batch as its leading axis."""
+        self._core.add_batch(obs, action, reward, next_obs, terminated, truncated)
+
+    # -- sampling -------------------------------------------------------------------------
+    def sample(self, batch_size: int) -> Batch:
+        """Draws ``batch_size`` transitions with this buffer's sampling strategy."""
+        return Batch(*self._core.sample(batch_size))
+
+    def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
+        """Sets ``p_i = |td_error_i| + eps`` for the sampled ``index`` (PER and TER's mixed part).
+
+        Accepted and checked by every buffer, so a training loop can call it whatever the
+        buffer; buffers without priorities then change nothing.
+        """
+        self._core.update_priorities(index, td_error)
+
+    # -- reading --------------------------------------------------------------------------
+    def get(self, index: ArrayLike) -> Transitions:
+        """The stored transitions with the given live indices."""
+        return Transitions(*self._core.get(index))
+
+    def replay_counts(self, kind: CountKind = "transition") -> np.ndarray:
+        """How many times each live transition, state key or (state, action) key was sampled.
+
+        ``"transition"``: one count per live transition, oldest first. ``"state"`` and
+        ``"state_action"``: one count per live key, aligned with :meth:`replay_keys`.
+        """
+        return self._core.replay_counts(kind)
+
+    def replay_keys(self, kind: CountKind = "transition") -> np.ndarray:
+        """The entries :meth:`replay_counts` counts: transition indices, or state / state-action keys."""
+        return self._core.keys(kind)
+
+    def state_keys(self, index: ArrayLike) -> np.ndarray:
+        """The state keys (uint64) of the given live transitions."""
+        return self._core.state_keys(index)
+
+    def __len__(self) -> int:
+        return len(self._core)
+
+    @property
+    def capacity(self) -> int:
+        return self._core.capacity
+
+    @property
+    def obs_shape(self) -> tuple[int, ...]:
+        return tuple(self._core.obs_shape)
+
+    @property
+    def obs_dtype(self) -> np.dtype:
+        return self._core.obs_dtype
+
+    @property
+    def encoder(self) -> StateEncoder | None:
+        return self._core.encoder
+
+    @property
+    def num_states(self) -> int:
+        """Distinct state keys among the live transitions."""
+        return self._core.num_states
+
+    @property
+    def num_state_actions(self) -> int:
+        """Distinct (state key, action) pairs among the live transitions."""
+        return self._core.num_state_actions
+
+    @property
+    def oldest_index(self) -> int:
+        """Index of the oldest live transition; live indices are ``[oldest_index, total_added)``."""
+        return self._core.oldest_index
+
+    @property
+    def total_added(self) -> int:
+        return self._core.total_added
+
+    @property
+    def observation_bytes(self) -> int:
+        """Bytes reserved for observations (each stored once where next_obs is the next obs)."""
+        return self._core.observation_bytes
+
+    @property
+    def pooled_frames(self) -> int:
+        """Observations stored outside the shared frame ring (next_obs at episode ends)."""
+        return self._core.pooled_frames
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(capacity={self.capacity}, obs_shape={self.obs_shape}, "
+            f"obs_dtype={self.obs_dtype}, size={len(self)})"
+        )

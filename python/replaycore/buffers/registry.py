@@ -1,0 +1,32 @@
+"""make_buffer: build a buffer from its short name."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from replaycore.buffers.base import ReplayBuffer
+from replaycore.buffers.prioritized import PrioritizedReplay
+from replaycore.buffers.topological import TopologicalReplay
+from replaycore.buffers.uniform import UniformReplay
+from replaycore.buffers.uniform_state import UniformStateReplay
+from replaycore.buffers.uniform_state_action import UniformStateActionReplay
+
+BUFFERS: dict[str, type[ReplayBuffer]] = {
+    cls.name: cls
+    for cls in (UniformReplay, PrioritizedReplay, TopologicalReplay, UniformStateReplay, UniformStateActionReplay)
+}
+
+
+def make_buffer(name: str, **kwargs: Any) -> ReplayBuffer:
+    """Builds the buffer called ``name`` (``uer``, ``per``, ``ter``, ``usr`` or ``usar``).
+
+    Keyword arguments go to the buffer's constructor; an option the buffer does not take
+    raises TypeError.
+    """
+    if not isinstance(name, str):
+        raise TypeError(f"name: expected a string, got {type(name).__name__}")
+    try:
+        cls = BUFFERS[name.lower()]
+    except KeyError:
+        raise ValueError(f"unknown buffer {name!r}; expected one of {', '.join(BUFFERS)}") from None
+    return cls(**kwargs)
