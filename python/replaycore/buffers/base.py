@@ -40,6 +40,11 @@ class ReplayBuffer:
     encoder:
         How observations become state keys: a :class:`~replaycore.RandomProjection` or
         :class:`~replaycore.ExactHash`. ``None`` means ``RandomProjection(seed=seed)``.
+    track_states:
+        Keep state and state-action keys (and their replay counts). Only UER and PER may
+        turn this off; the state-keyed samplers need it.
+
+    Subclasses pass their sampler's checked options as ``_options``.
     """
 
     sampler: ClassVar[str] = ""
@@ -55,7 +60,7 @@ class ReplayBuffer:
         num_envs: int = 1,
         encoder: StateEncoder | None = None,
         track_states: bool = True,
-        **sampler_options: Any,
+        _options: dict[str, Any] | None = None,
     ) -> None:
         capacity = check.integer("capacity", capacity, minimum=1)
         shape = check.obs_shape(obs_shape)
@@ -74,7 +79,7 @@ class ReplayBuffer:
                 raise ValueError("encoder: must be None when track_states=False")
         elif encoder is None:
             encoder = RandomProjection(seed=self.seed)
-        options = {**_CORE_DEFAULTS, **sampler_options}
+        options = {**_CORE_DEFAULTS, **(_options or {})}
         self._core = _core.ReplayCore(
             sampler=self.sampler,
             capacity=capacity,

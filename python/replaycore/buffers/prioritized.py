@@ -35,16 +35,13 @@ class PrioritizedReplay(ReplayBuffer):
         eps: float = 1e-6,
         **common: Any,
     ) -> None:
-        super().__init__(
-            capacity,
-            obs_shape,
-            obs_dtype,
-            seed,
-            alpha=check.real("alpha", alpha, 0.0),
-            beta=check.real("beta", beta, 0.0),
-            eps=check.real("eps", eps, 0.0, low_open=True),
-            **common,
-        )
+        options = {
+            **common.pop("_options", {}),
+            "alpha": check.real("alpha", alpha, 0.0),
+            "beta": check.real("beta", beta, 0.0),
+            "eps": check.real("eps", eps, 0.0, low_open=True),
+        }
+        super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **common)
         self.alpha = alpha
         self.eps = eps
 

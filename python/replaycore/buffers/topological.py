@@ -40,17 +40,13 @@ class TopologicalReplay(PrioritizedReplay):
         max_predecessors: int = 1,
         **per_and_common: Any,
     ) -> None:
-        super().__init__(
-            capacity,
-            obs_shape,
-            obs_dtype,
-            seed,
-            mix_ratio=check.real("mix_ratio", mix_ratio, 0.0, 1.0),
-            mix_with=check.choice("mix_with", mix_with, ("prioritized", "uniform")),
-            n_initial=check.integer("n_initial", n_initial, minimum=1),
-            max_predecessors=check.integer("max_predecessors", max_predecessors, minimum=1),
-            **per_and_common,
-        )
+        options = {
+            "mix_ratio": check.real("mix_ratio", mix_ratio, 0.0, 1.0),
+            "mix_with": check.choice("mix_with", mix_with, ("prioritized", "uniform")),
+            "n_initial": check.integer("n_initial", n_initial, minimum=1),
+            "max_predecessors": check.integer("max_predecessors", max_predecessors, minimum=1),
+        }
+        super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **per_and_common)
         self.mix_ratio = mix_ratio
         self.mix_with = mix_with
         self.n_initial = n_initial

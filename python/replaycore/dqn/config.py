@@ -1,0 +1,108 @@
+"""TrainConfig: every number one DQN run depends on, in one frozen dataclass.
+
+Protocols (``replaycore.experiments.protocols``) are named instances of it; the CLI's
+``--steps`` and ``--set key=value`` derive new ones with :meth:`TrainConfig.replace`.
+All step counts are environment steps (MinAtar frames).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+OPTIMIZERS = ("adam", "rmsprop")
+NETWORKS = ("auto", "nature", "minatar", "mlp")
+OBSERVATIONS = ("image", "symbolic")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    total_steps: int = 100_000
+    buffer_size: int = 100_000
+    learning_starts: int = 5_000
+    batch_size: int = 64
+    train_every: int = 4  # one gradient update every this many env steps
+    target_every: int = 1_000  # hard target copy every this many env steps
+    gamma: float = 0.99
+    lr: float = 3e-4
+    optimizer: str = "adam"
+    # Extra keyword arguments of the torch optimizer (e.g. RMSprop's alpha, eps, centered).
+    optimizer_options: dict[str, Any] = field(default_factory=dict)
+    max_grad_norm: float | None = None  # None: no clipping
+    huber_delta: float = 1.0
+    eps_start: float = 1.0
+    eps_end: float = 0.01
+    eps_decay_steps: int = 50_000  # linear from eps_start to eps_end over these steps
+    beta_start: float = 0.4  # PER / TER importance exponent, annealed linearly ...
+    beta_end: float = 1.0  # ... to this value at total_steps
+    buffer_options: dict[str, Any] = field(default_factory=dict)  # e.g. {"mix_ratio": 0.2} for TER
+    network: str = "auto"
+    hidden_size: int = 256  # width of the MLP's hidden layers (network "mlp")
+    eval_every: int = 10_000
+    eval_episodes: int = 10
+    eval_epsilon: float = 0.01
+    checkpoint_every: int | None = None  # None: no checkpoints (no resume)
+    # True: checkpoints hold the buffer's contents so a resumed run equals an uninterrupted
+    # one (the buffer is rebuilt at every checkpoint). False: a resumed run restarts with an
+    # empty buffer and waits for ``learning_starts`` new transitions before learning again.
+    checkpoint_buffer: bool = True
+    observation: str = "image"  # MiniGrid only: "image" (40x40x3 RGB) or "symbolic"
+    sticky_actions: float | None = None  # MinAtar only
+    fixed_layout: bool = False  # MiniGrid only: one layout for every episode
+
+    def __post_init__(self) -> None:
+        positive = ("total_steps", "buffer_size", "batch_size", "train_every", "target_every", "eval_every",
+                    "eval_episodes", "hidden_size")
+        for name in positive:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+        for name in ("learning_starts", "eps_decay_steps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name}: expected an integer >= 0, got {value!r}")
+        if self.checkpoint_every is not None and (not isinstance(self.checkpoint_every, int) or self.checkpoint_every < 1):
+            raise ValueError(f"checkpoint_every: expected a positive integer or None, got {self.checkpoint_every!r}")
+        for name in ("gamma", "eps_start", "eps_end", "eval_epsilon"):
+            value = getattr(self, name)
+            if not 0.0 <= float(value) <= 1.0:
+                raise ValueError(f"{name}: expected a number in [0, 1], got {value!r}")
+        if not float(self.lr) > 0.0:
+            raise ValueError(f"lr: expected a positive number, got {self.lr!r}")
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer: expected one of {OPTIMIZERS}, got {self.optimizer!r}")
+        if self.network not in NETWORKS:
+            raise ValueError(f"network: expected one of {NETWORKS}, got {self.network!r}")
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"observation: expected one of {OBSERVATIONS}, got {self.observation!r}")
+
+    def replace(self, **changes: Any) -> "TrainConfig":
+        """A copy with ``changes`` applied; an unknown field raises TypeError."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise TypeError(f"unknown TrainConfig field(s) {unknown}; expected some of {sorted(names)}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> "TrainConfig":
+        return cls(**values)
+
+    def with_overrides(self, assignments: list[str]) -> "TrainConfig":
+        """Applies ``key=value`` strings (the CLI's ``--set``); values are parsed as JSON when they can be."""
+        import json
+
+        changes: dict[str, Any] = {}
+        for assignment in assignments:
+            key, sep, text = assignment.partition("=")
+            if not sep:
+                raise ValueError(f"--set: expected key=value, got {assignment!r}")
+            try:
+                changes[key.strip()] = json.loads(text)
+            except json.JSONDecodeError:
+                changes[key.strip()] = text
+        return self.replace(**changes)

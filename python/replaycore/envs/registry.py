@@ -1,0 +1,95 @@
+"""make_env: short environment names to gymnasium environments with this project's protocol."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+# Short name -> gymnasium id ("umaze" is this package's own U-maze).
+ENV_IDS: dict[str, str] = {
+    "umaze": "replaycore/UMaze-v0",
+    "simple-crossing": "MiniGrid-SimpleCrossingS9N1-v0",
+    "lava-easy": "MiniGrid-LavaCrossingS9N1-v0",
+    "lava-hard": "MiniGrid-LavaCrossingS9N2-v0",
+    "freeway": "MinAtar/Freeway-v1",
+    "breakout": "MinAtar/Breakout-v1",
+    "asterix": "MinAtar/Asterix-v1",
+    "space-invaders": "MinAtar/SpaceInvaders-v1",
+    "seaquest": "MinAtar/Seaquest-v1",
+}
+ENV_NAMES: tuple[str, ...] = tuple(ENV_IDS)
+
+
+def resolve_env_id(name: str) -> str:
+    """The gymnasium id of a short name; a full gymnasium id is returned unchanged."""
+    if not isinstance(name, str):
+        raise TypeError(f"name: expected a string, got {type(name).__name__}")
+    return ENV_IDS.get(name.lower(), name)
+
+
+class _SeedFirstReset(gym.Wrapper):
+    """Seeds the first ``reset()`` (and the action space) when it is called without a seed.
+
+    Later resets continue the same RNG stream, so a seeded env gives a reproducible
+    sequence of episodes (MiniGrid: a reproducible sequence of random layouts).
+    """
+
+    def __init__(self, env: gym.Env, seed: int | None) -> None:
+        super().__init__(env)
+        self._pending_seed = seed
+        if seed is not None:
+            self.action_space.seed(seed)
+
+    def reset(self, *, seed=None, options=None):
+        if seed is None and self._pending_seed is not None:
+            seed = self._pending_seed
+        self._pending_seed = None
+        return self.env.reset(seed=seed, options=options)
+
+
+def make_env(
+    name: str,
+    *,
+    seed: int | None = None,
+    observation: str = "image",
+    sticky_actions: float | None = None,
+    fixed_layout: bool = False,
+) -> gym.Env:
+    """Builds an environment by short name (see :data:`ENV_NAMES`) or full gymnasium id.
+
+    Parameters
+    ----------
+    seed:
+        Seeds the first reset and the action space (later resets continue that stream).
+    observation:
+        ``"image"`` (MiniGrid and U-maze: fully observed 40x40x3 uint8 RGB) or ``"symbolic"``
+        (a compact fully observed uint8 grid). MinAtar always gives its (10, 10, C) uint8 grid.
+    sticky_actions:
+        MinAtar only; ``None`` means 0.1 (Young & Tian 2019).
+    fixed_layout:
+        MiniGrid only: one fixed layout for every episode (minigrid's ReseedWrapper, with
+        ``seed`` or 0). The faithful protocol draws a new layout at every reset.
+    """
+    env_id = resolve_env_id(name)
+    if observation not in ("image", "symbolic"):
+        raise ValueError(f"observation: expected 'image' or 'symbolic', got {observation!r}")
+    is_minigrid = env_id.startswith("MiniGrid-")
+    is_minatar = env_id.startswith("MinAtar/")
+    if sticky_actions is not None and not is_minatar:
+        raise ValueError(f"sticky_actions: only MinAtar environments take it, got it for {name!r}")
+    if fixed_layout and not is_minigrid:
+        raise ValueError(f"fixed_layout: only MiniGrid environments take it, got it for {name!r}")
+    if env_id == ENV_IDS["umaze"]:
+        from replaycore.envs.umaze import UMazeEnv
+
+        env: gym.Env = UMazeEnv(observation=observation)
+    elif is_minigrid:
+        from replaycore.envs.minigrid_protocol import make_minigrid
+
+        env = make_minigrid(env_id, observation=observation, fixed_layout=fixed_layout, seed=seed)
+    elif is_minatar:
+        from replaycore.envs.minatar_protocol import make_minatar
+
+        env = make_minatar(env_id, sticky_actions=sticky_actions)
+    else:
+        env = gym.make(env_id)
+    return _SeedFirstReset(env, seed)
