@@ -33,9 +33,9 @@ class _SeedFirstReset(gym.Wrapper):
     sequence of episodes (MiniGrid: a reproducible sequence of random layouts).
     """
 
-    def __init__(self, env: gym.Env, seed: int | None) -> None:
+    def __init__(self, env: gym.Env, seed: int | None, *, seed_reset: bool = True) -> None:
         super().__init__(env)
-        self._pending_seed = seed
+        self._pending_seed = seed if seed_reset else None
         if seed is not None:
             self.action_space.seed(seed)
 
@@ -92,4 +92,5 @@ def make_env(
         env = make_minatar(env_id, sticky_actions=sticky_actions)
     else:
         env = gym.make(env_id)
-    return _SeedFirstReset(env, seed)
+    # A fixed layout is already seeded by ReseedWrapper, which ignores (and warns about) reset seeds.
+    return _SeedFirstReset(env, seed, seed_reset=not fixed_layout)

@@ -1,0 +1,186 @@
+"""The environment protocol of replaycore.envs: shapes, dtypes, actions, rewards, time limits."""
+
+import numpy as np
+import pytest
+
+from replaycore.envs import ENV_NAMES, make_env
+from replaycore.envs.umaze import UMazeEnv
+
+MINIGRID = ("simple-crossing", "lava-easy", "lava-hard")
+MINATAR = {"freeway": 7, "breakout": 4, "asterix": 4, "space-invaders": 6, "seaquest": 10}
+MINATAR_ACTIONS = {"freeway": 3, "breakout": 3, "asterix": 5, "space-invaders": 4, "seaquest": 6}
+
+
+def test_env_names_are_the_documented_ones():
+    assert ENV_NAMES == ("umaze", *MINIGRID, *MINATAR)
+
+
+@pytest.mark.parametrize("name", MINIGRID)
+def test_minigrid_image_protocol(name):
+    env = make_env(name, seed=3)
+    obs, _ = env.reset()
+    assert obs.shape == (40, 40, 3) and obs.dtype == np.uint8
+    assert env.observation_space.contains(obs)
+    assert env.action_space.n == 3
+    assert env.unwrapped.max_steps == 4 * 9**2 == 324
+
+
+@pytest.mark.parametrize("name", MINIGRID)
+def test_minigrid_symbolic_protocol(name):
+    env = make_env(name, seed=3, observation="symbolic")
+    obs, _ = env.reset()
+    assert obs.shape == (9, 9, 3) and obs.dtype == np.uint8
+
+
+def test_minigrid_turning_in_place_costs_one_and_times_out_at_324():
+    env = make_env("simple-crossing", seed=0)
+    env.reset()
+    for step in range(1, 325):
+        _, reward, terminated, truncated, _ = env.step(0)  # turn left forever
+        assert reward == -1.0 and not terminated
+        assert truncated == (step == 324)
+
+
+def _walk_to(env, target_type):
+    """Drives the agent with a BFS over (position, direction) until it steps on target_type."""
+    from collections import deque
+
+    base = env.unwrapped
+    start = (tuple(base.agent_pos), base.agent_dir)
+    dirs = [(1, 0), (0, 1), (-1, 0), (0, -1)]  # minigrid: 0 right, 1 down, 2 left, 3 up
+    parent = {start: None}
+    queue = deque([start])
+    goal_state = None
+    while queue:
+        (pos, d) = state = queue.popleft()
+        for action in range(3):
+            if action == 0:
+                nxt = (pos, (d - 1) % 4)
+            elif action == 1:
+                nxt = (pos, (d + 1) % 4)
+            else:
+                fwd = (pos[0] + dirs[d][0], pos[1] + dirs[d][1])
+                cell = base.grid.get(*fwd)
+                if cell is not None and cell.type == target_type:
+                    goal_state = (state, action)
+                    queue.clear()
+                    break
+                if cell is not None and not cell.can_overlap():
+                    continue
+                if cell is not None and cell.type == "lava":
+                    continue
+                nxt = (fwd, d)
+            if nxt not in parent:
+                parent[nxt] = (state, action)
+                queue.append(nxt)
+    assert goal_state is not None
+    actions = [goal_state[1]]
+    state = goal_state[0]
+    while parent[state] is not None:
+        state, action = parent[state]
+        actions.append(action)
+    return actions[::-1]
+
+
+@pytest.mark.parametrize("target, expected", [("goal", 324.0), ("lava", -324.0)])
+def test_lava_crossing_terminal_rewards(target, expected):
+    env = make_env("lava-easy", seed=5)
+    env.reset()
+    actions = _walk_to(env, target)
+    for action in actions[:-1]:
+        _, reward, terminated, truncated, _ = env.step(action)
+        assert (reward, terminated, truncated) == (-1.0, False, False)
+    _, reward, terminated, truncated, _ = env.step(actions[-1])
+    assert reward == expected and terminated and not truncated
+
+
+def test_minigrid_layouts_change_unless_fixed():
+    def first_obs(env, episodes=3):
+        return [env.reset()[0] for _ in range(episodes)]
+
+    varying = first_obs(make_env("lava-easy", seed=1))
+    assert not np.array_equal(varying[0], varying[1]) or not np.array_equal(varying[1], varying[2])
+    fixed = first_obs(make_env("lava-easy", seed=1, fixed_layout=True))
+    assert all(np.array_equal(fixed[0], obs) for obs in fixed)
+
+
+def test_seeded_envs_repeat_their_episodes():
+    a, b = make_env("lava-hard", seed=7), make_env("lava-hard", seed=7)
+    for _ in range(2):
+        assert np.array_equal(a.reset()[0], b.reset()[0])
+
+
+@pytest.mark.parametrize("name", list(MINATAR))
+def test_minatar_protocol(name):
+    env = make_env(name, seed=0)
+    obs, _ = env.reset()
+    assert obs.shape == (10, 10, MINATAR[name]) and obs.dtype == np.uint8
+    assert set(np.unique(obs)) <= {0, 1}
+    assert env.action_space.n == MINATAR_ACTIONS[name]
+    assert env.unwrapped.game.sticky_action_prob == pytest.approx(0.1)
+    assert make_env(name, sticky_actions=0.0).unwrapped.game.sticky_action_prob == 0.0
+
+
+def test_full_gymnasium_ids_work():
+    env = make_env("MiniGrid-LavaCrossingS9N1-v0", seed=0)
+    assert env.reset()[0].shape == (40, 40, 3)
+    assert make_env("MinAtar/Breakout-v1").action_space.n == 3
+
+
+def test_bad_arguments_are_rejected():
+    with pytest.raises(ValueError, match="observation"):
+        make_env("umaze", observation="pixels")
+    with pytest.raises(ValueError, match="sticky_actions"):
+        make_env("lava-easy", sticky_actions=0.1)
+    with pytest.raises(ValueError, match="fixed_layout"):
+        make_env("breakout", fixed_layout=True)
+    with pytest.raises(TypeError, match="name"):
+        make_env(3)
+
+
+def test_umaze_protocol_and_shortest_path():
+    env = make_env("umaze", seed=0)
+    obs, _ = env.reset()
+    assert obs.shape == (40, 40, 3) and obs.dtype == np.uint8 and env.action_space.n == 4
+    # Shortest route: left 4, down 6, right 4, up 2 (the last step reaches the goal).
+    path = [2] * 4 + [1] * 6 + [3] * 4 + [0] * 2
+    for action in path[:-1]:
+        _, reward, terminated, truncated, _ = env.step(action)
+        assert (reward, terminated, truncated) == (-1.0, False, False)
+    _, reward, terminated, _, _ = env.step(path[-1])
+    assert terminated and reward == env.unwrapped.max_steps == 100
+
+
+def test_umaze_times_out_with_truncation():
+    env = UMazeEnv(observation="symbolic", max_steps=10)
+    env.reset()
+    flags = [env.step(0)[2:4] for _ in range(10)]  # bump into the top wall
+    assert flags == [(False, False)] * 9 + [(False, True)]
+
+
+def test_umaze_random_exploration_is_skewed():
+    """Figure 4.1b / 4.2: random exploration rarely enters the U.
+
+    Measure: over 20,000 random steps (seed 0), the 15 floor cells inside the U (rows 4-6,
+    columns 3-7, under the U's roof) get less than a quarter of the share they would get if every floor
+    cell were visited equally, and the most visited fifth of the cells hold over 40% of the
+    visits (uniform visits: 20%).
+    """
+    env = UMazeEnv(observation="symbolic")
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    visits = np.zeros(env.grid.shape, dtype=np.int64)
+    for _ in range(20_000):
+        visits[env.agent] += 1
+        _, _, terminated, truncated, _ = env.step(int(rng.integers(4)))
+        if terminated or truncated:
+            env.reset()
+    floor = env.grid != 1
+    inside = np.zeros_like(floor)
+    inside[4:7, 3:8] = True
+    inside &= floor
+    inside_share = visits[inside].sum() / visits.sum()
+    uniform_share = inside.sum() / floor.sum()
+    assert inside_share < uniform_share / 4
+    sorted_visits = np.sort(visits[floor])[::-1]
+    assert sorted_visits[: floor.sum() // 5].sum() / visits.sum() > 0.40
