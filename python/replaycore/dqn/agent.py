@@ -1,0 +1,129 @@
+"""Double DQN (van Hasselt et al., 2016) on any replaycore buffer.
+
+One update: ``a* = argmax_a Q_online(s', a)``, target ``y = r + gamma (1 - terminated)
+Q_target(s', a*)``, loss ``mean_i w_i * huber(Q_online(s_i, a_i) - y_i)`` where ``w`` is the
+batch's importance weights (all 1 for buffers without a correction). The returned TD errors
+go back to the buffer as priorities; the target network is a hard copy made by
+:meth:`sync_target`.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+from torch import nn
+
+from replaycore.batch import Batch
+
+
+class UpdateResult(NamedTuple):
+    loss: float
+    td_error: np.ndarray  # float64 (B,), Q(s, a) - y, for update_priorities
+
+
+class DQNAgent:
+    """Holds the online and target networks and the optimiser.
+
+    Parameters
+    ----------
+    network:
+        Maps a batch of observations (as the buffer stores them) to Q-values (B, n_actions).
+    n_actions:
+        Size of the discrete action space.
+    optimizer:
+        ``"adam"`` or ``"rmsprop"``; ``optimizer_options`` go to its constructor.
+    """
+
+    def __init__(
+        self,
+        network: nn.Module,
+        n_actions: int,
+        *,
+        lr: float,
+        gamma: float,
+        optimizer: str = "adam",
+        optimizer_options: dict[str, Any] | None = None,
+        huber_delta: float = 1.0,
+        max_grad_norm: float | None = None,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        self.device = torch.device(device)
+        self.n_actions = int(n_actions)
+        self.gamma = float(gamma)
+        self.huber_delta = float(huber_delta)
+        self.max_grad_norm = max_grad_norm
+        self.online = network.to(self.device)
+        self.target = copy.deepcopy(self.online).requires_grad_(False)
+        options = dict(optimizer_options or {})
+        if optimizer == "adam":
+            self.optimizer: torch.optim.Optimizer = torch.optim.Adam(self.online.parameters(), lr=lr, **options)
+        elif optimizer == "rmsprop":
+            self.optimizer = torch.optim.RMSprop(self.online.parameters(), lr=lr, **options)
+        else:
+            raise ValueError(f"optimizer: expected 'adam' or 'rmsprop', got {optimizer!r}")
+
+    # -- acting ---------------------------------------------------------------------------
+    def greedy_action(self, obs: np.ndarray) -> int:
+        with torch.no_grad():
+            q = self.online(torch.as_tensor(obs, device=self.device).unsqueeze(0))
+        return int(q.argmax(dim=1).item())
+
+    def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator) -> int:
+        """Epsilon-greedy. Draws exactly one uniform number (and a random action only when
+        exploring), so a seeded ``rng`` gives the same sequence whatever the network says."""
+        if rng.random() < epsilon:
+            return int(rng.integers(self.n_actions))
+        return self.greedy_action(obs)
+
+    # -- learning -------------------------------------------------------------------------
+    def _tensors(self, batch: Batch) -> tuple[torch.Tensor, ...]:
+        device = self.device
+        return (
+            torch.as_tensor(batch.obs, device=device),
+            torch.as_tensor(batch.action, device=device),
+            torch.as_tensor(batch.reward, device=device),
+            torch.as_tensor(batch.next_obs, device=device),
+            torch.as_tensor(batch.terminated, device=device),
+            torch.as_tensor(batch.weight, device=device),
+        )
+
+    def loss(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor]:
+        """The importance-weighted Huber loss of ``batch`` and its TD errors (no step taken)."""
+        obs, action, reward, next_obs, terminated, weight = self._tensors(batch)
+        q = self.online(obs).gather(1, action.view(-1, 1)).squeeze(1)
+        with torch.no_grad():
+            best_next = self.online(next_obs).argmax(dim=1, keepdim=True)
+            next_q = self.target(next_obs).gather(1, best_next).squeeze(1)
+            target = reward + self.gamma * (~terminated).to(torch.float32) * next_q
+        td_error = q - target
+        elementwise = nn.functional.huber_loss(q, target, reduction="none", delta=self.huber_delta)
+        return (weight * elementwise).mean(), td_error.detach()
+
+    def update(self, batch: Batch) -> UpdateResult:
+        """One gradient step on ``batch``."""
+        loss, td_error = self.loss(batch)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.max_grad_norm is not None:
+            nn.utils.clip_grad_norm_(self.online.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        return UpdateResult(float(loss.item()), td_error.to(torch.float64).cpu().numpy())
+
+    def sync_target(self) -> None:
+        self.target.load_state_dict(self.online.state_dict())
+
+    # -- checkpointing --------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "online": self.online.state_dict(),
+            "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.online.load_state_dict(state["online"])
+        self.target.load_state_dict(state["target"])
+        self.optimizer.load_state_dict(state["optimizer"])

@@ -1,0 +1,56 @@
+"""Building the training and evaluation environments of a run, and how their observations
+are stored (dtype) and scaled (network input)."""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Union
+
+import numpy as np
+
+from replaycore.dqn.config import TrainConfig
+
+# name -> family; kept here so a config can be checked before the environment module loads.
+MINIGRID_ENVS = ("umaze", "simple-crossing", "lava-easy", "lava-hard")
+MINATAR_ENVS = ("freeway", "breakout", "asterix", "space-invaders", "seaquest")
+
+EnvFactory = Callable[[Union[int, None]], Any]  # seed -> gymnasium.Env
+
+
+def env_family(name: str) -> str:
+    """``"minigrid"`` or ``"minatar"`` for the environments of ``replaycore.envs``."""
+    if name in MINIGRID_ENVS:
+        return "minigrid"
+    if name in MINATAR_ENVS:
+        return "minatar"
+    raise ValueError(f"unknown environment {name!r}; expected one of {', '.join(MINIGRID_ENVS + MINATAR_ENVS)}")
+
+
+def env_factory(name: str, config: TrainConfig) -> EnvFactory:
+    """A function ``seed -> env`` building ``replaycore.envs.make_env(name, ...)`` with the
+    options of ``config`` that apply to the environment's family."""
+    family = env_family(name)
+
+    def make(seed: int | None) -> Any:
+        from replaycore.envs import make_env  # gymnasium is imported only here
+
+        if family == "minigrid":
+            return make_env(name, seed=seed, observation=config.observation, fixed_layout=config.fixed_layout)
+        return make_env(name, seed=seed, sticky_actions=config.sticky_actions)
+
+    return make
+
+
+def storage_dtype(space: Any) -> np.dtype:
+    """The buffer dtype for a Box observation space: uint8 and bool are kept, others become float32."""
+    dtype = np.dtype(space.dtype)
+    if dtype in (np.dtype(np.uint8), np.dtype(np.bool_)):
+        return dtype
+    return np.dtype(np.float32)
+
+
+def input_scale(space: Any) -> float:
+    """Factor bringing uint8 observations into [0, 1] (1/255 for RGB, 1/max for small codes)."""
+    if np.dtype(space.dtype) != np.dtype(np.uint8):
+        return 1.0
+    high = float(np.max(space.high))
+    return 1.0 / high if np.isfinite(high) and high > 0 else 1.0
