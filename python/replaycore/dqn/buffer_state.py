@@ -50,6 +50,7 @@ def rebuild(name: str, arrays: dict[str, np.ndarray], **buffer_kwargs: Any) -> R
 
 def save(path: Path, arrays: dict[str, np.ndarray], step: int) -> None:
     """Writes ``arrays`` (compressed) atomically, tagged with the checkpoint ``step``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(str(path) + ".tmp.npz")
     np.savez_compressed(tmp, step=np.int64(step), **arrays)
     tmp.replace(path)

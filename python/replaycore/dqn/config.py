@@ -36,7 +36,8 @@ class TrainConfig:
     eps_decay_steps: int = 50_000  # linear from eps_start to eps_end over these steps
     beta_start: float = 0.4  # PER / TER importance exponent, annealed linearly ...
     beta_end: float = 1.0  # ... to this value at total_steps
-    buffer_options: dict[str, Any] = field(default_factory=dict)  # e.g. {"mix_ratio": 0.2} for TER
+    # Constructor options per buffer name, e.g. {"ter": {"mix_ratio": 0.5}}; other buffers get none.
+    buffer_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     network: str = "auto"
     hidden_size: int = 256  # width of the MLP's hidden layers (network "mlp")
     eval_every: int = 10_000
