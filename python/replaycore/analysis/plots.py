@@ -1,0 +1,166 @@
+"""Figures of the study (matplotlib, Agg backend, PNG), each with its numbers as CSV next to it.
+
+* :func:`plot_sorted_frequencies`: Figures 4.5-4.7 / Appendix A - replay counts sorted from
+  most to least replayed, one panel per sampler, one row per kind (transition, state,
+  state-action); CSV columns ``sampler,kind,rank,count``.
+* :func:`plot_propagation`: greedy goal rate and relative value error against batches, one
+  line per sampler; CSV columns ``sampler,batch,goal_rate,value_error``.
+* :func:`plot_umaze_maps`: the U-maze's state histogram in the buffer (Figure 4.1b / 4.2) and
+  each sampler's state sampling frequencies on the grid; CSV ``source,row,col,count``.
+* :func:`plot_entropy_overview`: normalised state entropy per environment and sampler.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from replaycore.analysis.distributions import KINDS
+
+if TYPE_CHECKING:  # pragma: no cover
+    from replaycore.analysis.study import EnvStudy
+
+KIND_TITLES = {"transition": "transitions", "state": "states", "state_action": "state-action pairs"}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_sorted_frequencies(study: "EnvStudy", path: Path) -> Path:
+    """Writes ``path`` (PNG) and ``path.with_suffix('.csv')``; returns the PNG path."""
+    plt = _pyplot()
+    results = study.results
+    fig, axes = plt.subplots(len(KINDS), len(results), figsize=(2.6 * len(results), 2.2 * len(KINDS)), squeeze=False)
+    for col, result in enumerate(results):
+        for row, kind in enumerate(KINDS):
+            ax = axes[row, col]
+            counts = result.sorted_counts[kind]
+            ax.fill_between(np.arange(counts.size), counts, step="post", alpha=0.8, linewidth=0)
+            ax.set_xlim(0, max(counts.size, 1))
+            ax.set_ylim(bottom=0)
+            stats = result.stats[kind]
+            ax.set_title(f"{result.sampler}: {KIND_TITLES[kind]}\nH/log n = {stats.normalized_entropy:.3f}", fontsize=8)
+            ax.tick_params(labelsize=6)
+            if col == 0:
+                ax.set_ylabel("replay count", fontsize=7)
+            if row == len(KINDS) - 1:
+                ax.set_xlabel("rank (most replayed first)", fontsize=7)
+    fig.suptitle(f"{study.env}: sorted replay frequencies", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    with open(path.with_suffix(".csv"), "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["sampler", "kind", "rank", "count"])
+        for result in results:
+            for kind in KINDS:
+                for rank, count in enumerate(result.sorted_counts[kind]):
+                    writer.writerow([result.sampler, kind, rank, int(count)])
+    return path
+
+
+def plot_propagation(study: "EnvStudy", path: Path) -> Path:
+    """Goal rate and relative value error against batches; PNG plus CSV."""
+    plt = _pyplot()
+    has_goal = any(np.isfinite(r.goal_rate).any() for r in study.results)
+    panels = 2 if has_goal else 1
+    fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 3.4), squeeze=False)
+    for result in study.results:
+        axes[0, 0].plot(result.curve_batches, result.value_error, marker=".", label=result.sampler)
+        if has_goal:
+            axes[0, 1].plot(result.curve_batches, result.goal_rate, marker=".", label=result.sampler)
+    axes[0, 0].set_xlabel("batches")
+    axes[0, 0].set_ylabel("mean |V - V*| / mean |V*|")
+    axes[0, 0].set_title(f"{study.env}: value error", fontsize=9)
+    axes[0, 0].legend(fontsize=7)
+    if has_goal:
+        axes[0, 1].set_xlabel("batches")
+        axes[0, 1].set_ylabel("greedy goal rate (solvable starts)")
+        axes[0, 1].set_ylim(-0.05, 1.05)
+        axes[0, 1].set_title(f"{study.env}: greedy policy reaches the goal", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    with open(path.with_suffix(".csv"), "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["sampler", "batch", "goal_rate", "value_error"])
+        for result in study.results:
+            for batch, goal, error in zip(result.curve_batches, result.goal_rate, result.value_error):
+                writer.writerow([result.sampler, int(batch), "" if np.isnan(goal) else f"{goal:.6g}", f"{error:.6g}"])
+    return path
+
+
+def umaze_grids(study: "EnvStudy") -> dict[str, np.ndarray]:
+    """Per source ('buffer' for the data, then each sampler): counts on the U-maze grid."""
+    if not study.cell_keys:
+        raise ValueError(f"study: expected a U-maze study with cell keys, got {study.env!r}")
+    rows = 1 + max(r for r, _ in study.cell_keys)
+    cols = 1 + max(c for _, c in study.cell_keys)
+    grids: dict[str, np.ndarray] = {"buffer": np.full((rows, cols), np.nan)}
+    data = study.data_state_counts_by_key
+    for (r, c), key in study.cell_keys.items():
+        grids["buffer"][r, c] = data.get(key, 0)
+    for result in study.results:
+        grid = np.full((rows, cols), np.nan)
+        for (r, c), key in study.cell_keys.items():
+            grid[r, c] = result.counts_by_state.get(key, 0)
+        grids[result.sampler] = grid
+    return grids
+
+
+def plot_umaze_maps(study: "EnvStudy", path: Path) -> Path:
+    """Heat maps of the U-maze: the buffer's state histogram, then each sampler's state replays."""
+    plt = _pyplot()
+    grids = umaze_grids(study)
+    fig, axes = plt.subplots(1, len(grids), figsize=(2.4 * len(grids), 2.3), squeeze=False)
+    for ax, (source, grid) in zip(axes[0], grids.items()):
+        shown = grid / np.nansum(grid)
+        image = ax.imshow(np.ma.masked_invalid(shown), cmap="viridis")
+        ax.set_title("buffer contents" if source == "buffer" else f"{source} replays", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        fig.colorbar(image, ax=ax, fraction=0.046, pad=0.02).ax.tick_params(labelsize=5)
+    fig.suptitle("U-maze: state frequencies (walls blank, start top centre, goal inside the U)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    with open(path.with_suffix(".csv"), "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["source", "row", "col", "count"])
+        for source, grid in grids.items():
+            for (r, c), value in np.ndenumerate(grid):
+                if np.isfinite(value):
+                    writer.writerow([source, r, c, int(value)])
+    return path
+
+
+def plot_entropy_overview(studies: list["EnvStudy"], path: Path) -> Path:
+    """Grouped bars: normalised state-sampling entropy per environment and sampler (PNG only;
+    the numbers are ``entropy.csv``)."""
+    plt = _pyplot()
+    samplers = [r.sampler for r in studies[0].results]
+    width = 0.8 / (len(samplers) + 1)
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.4 * len(studies) + 2), 3.2))
+    x = np.arange(len(studies))
+    ax.bar(x - 0.4 + width / 2, [s.data_state_stats.normalized_entropy for s in studies], width, label="buffer contents", color="lightgray")
+    for i, sampler in enumerate(samplers):
+        values = [next((r.stats["state"].normalized_entropy for r in s.results if r.sampler == sampler), np.nan) for s in studies]
+        ax.bar(x - 0.4 + width * (i + 1.5), values, width, label=sampler)
+    ax.set_xticks(x, [s.env for s in studies], fontsize=7, rotation=20)
+    low = min([s.data_state_stats.normalized_entropy for s in studies] + [r.stats["state"].normalized_entropy for s in studies for r in s.results])
+    ax.set_ylim(max(0.0, low - 0.05), 1.0)
+    ax.set_ylabel("state sampling H / log n")
+    ax.legend(fontsize=6, ncol=4)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
