@@ -31,6 +31,7 @@ add_library(replaycore_core STATIC
   cpp/replaycore/random_projection.cpp
   cpp/replaycore/replay_buffer.cpp
   cpp/replaycore/reverse_graph.cpp
+  cpp/replaycore/serialization.cpp
   cpp/replaycore/sum_tree.cpp
   cpp/replaycore/topological_search.cpp
   cpp/replaycore/transition_ring.cpp)

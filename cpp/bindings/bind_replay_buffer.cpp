@@ -8,6 +8,7 @@
 
 #include "numpy_inputs.hpp"
 #include "replaycore/replay_buffer.hpp"
+#include "replaycore/serialization.hpp"
 
 namespace replaycore::bindings {
 
@@ -59,17 +60,21 @@ class PyReplay {
   PyReplay(const std::string& sampler, int64_t capacity, const Shape& obs_shape, const py::object& obs_dtype,
            int64_t num_envs, uint64_t seed, std::shared_ptr<StateEncoder> encoder, double alpha, double beta,
            double eps, double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors)
-      : obs_shape_(obs_shape),
-        dtype_(obs_dtype_from(py::dtype::from_args(obs_dtype))),
-        core_(make_config(sampler, capacity, obs_shape, dtype_, num_envs, seed, alpha, beta, eps, mix_ratio,
-                          mix_with, n_initial, max_predecessors),
-              std::move(encoder)) {}
+      : PyReplay(std::make_unique<ReplayBuffer>(
+            make_config(sampler, capacity, obs_shape, obs_dtype_from(py::dtype::from_args(obs_dtype)), num_envs,
+                        seed, alpha, beta, eps, mix_ratio, mix_with, n_initial, max_predecessors),
+            std::move(encoder))) {}
+
+  explicit PyReplay(std::unique_ptr<ReplayBuffer> core)
+      : obs_shape_(core->config().obs_shape.begin(), core->config().obs_shape.end()),
+        dtype_(core->config().dtype),
+        core_(std::move(core)) {}
 
   void add(py::handle obs, int64_t action, double reward, py::handle next_obs, bool terminated, bool truncated) {
     const py::array o = observations(obs, dtype_, obs_shape_, kSingle, "obs");
     const py::array n = observations(next_obs, dtype_, obs_shape_, kSingle, "next_obs");
     const float r = static_cast<float>(reward);
-    core_.add(1, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), &action, &r,
+    core_->add(1, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), &action, &r,
               &terminated, &truncated);
   }
 
@@ -84,7 +89,7 @@ class PyReplay {
     py::array_t<bool> t;
     if (!truncated.is_none()) t = bool_column(truncated, rows, "truncated");
     py::gil_scoped_release release;
-    core_.add(rows, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), a.data(), r.data(),
+    core_->add(rows, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), a.data(), r.data(),
               d.data(), truncated.is_none() ? nullptr : t.data());
   }
 
@@ -112,7 +117,7 @@ class PyReplay {
     out.terminated = terminated.mutable_data();
     {
       py::gil_scoped_release release;
-      core_.sample(batch_size, out);
+      core_->sample(batch_size, out);
     }
     return py::make_tuple(obs, actions, rewards, next_obs, terminated, weights, ids);
   }
@@ -121,34 +126,34 @@ class PyReplay {
     const auto ids = id_column(index, "index");
     const auto errors = float64_column(td_error, ids.shape(0), "td_error");
     py::gil_scoped_release release;
-    core_.update_priorities(ids.shape(0), as_ids(ids), errors.data());
+    core_->update_priorities(ids.shape(0), as_ids(ids), errors.data());
   }
 
   py::array_t<double> priorities(py::handle index) const {
     const auto ids = id_column(index, "index");
     py::array_t<double> out(ids.shape(0));
-    core_.priorities(ids.shape(0), as_ids(ids), out.mutable_data());
+    core_->priorities(ids.shape(0), as_ids(ids), out.mutable_data());
     return out;
   }
 
   py::array_t<int64_t> replay_counts(const std::string& kind) const {
     const CountKind k = parse_count_kind(kind);
-    py::array_t<int64_t> out(core_.count_entries(k));
-    core_.copy_replay_counts(k, out.mutable_data());
+    py::array_t<int64_t> out(core_->count_entries(k));
+    core_->copy_replay_counts(k, out.mutable_data());
     return out;
   }
 
   py::array_t<uint64_t> keys(const std::string& kind) const {
     const CountKind k = parse_count_kind(kind);
-    py::array_t<uint64_t> out(core_.count_entries(k));
-    core_.copy_keys(k, out.mutable_data());
+    py::array_t<uint64_t> out(core_->count_entries(k));
+    core_->copy_keys(k, out.mutable_data());
     return out;
   }
 
   py::array_t<uint64_t> state_keys(py::handle index) const {
     const auto ids = id_column(index, "index");
     py::array_t<uint64_t> out(ids.shape(0));
-    core_.state_keys(ids.shape(0), as_ids(ids), out.mutable_data());
+    core_->state_keys(ids.shape(0), as_ids(ids), out.mutable_data());
     return out;
   }
 
@@ -164,14 +169,74 @@ class PyReplay {
     py::array_t<float> rewards(rows);
     py::array_t<bool> terminated(rows);
     py::array_t<bool> truncated(rows);
-    core_.read(rows, as_ids(ids), static_cast<uint8_t*>(obs.mutable_data()),
+    core_->read(rows, as_ids(ids), static_cast<uint8_t*>(obs.mutable_data()),
                static_cast<uint8_t*>(next_obs.mutable_data()), actions.mutable_data(), rewards.mutable_data(),
                terminated.mutable_data(), truncated.mutable_data());
     return py::make_tuple(obs, actions, rewards, next_obs, terminated, truncated);
   }
 
-  const ReplayBuffer& core() const { return core_; }
-  ReplayBuffer& core() { return core_; }
+  // Checkpoints: streamed to a file (the caller renames it into place), or to bytes (pickle).
+  void save(const std::string& path) const {
+    py::gil_scoped_release release;
+    FileSink sink(path);
+    core_->save(sink);
+    sink.close();
+  }
+
+  static PyReplay load(const std::string& path) {
+    py::gil_scoped_release release;
+    FileSource source(path);
+    return PyReplay(ReplayBuffer::load(source));
+  }
+
+  py::bytes to_bytes() const {
+    // Sized first, then written straight into the bytes object: one copy of the data in memory.
+    const uint64_t size = core_->checkpoint_bytes();
+    py::bytes out(nullptr, static_cast<size_t>(size));
+    char* data = PyBytes_AsString(out.ptr());
+    {
+      py::gil_scoped_release release;
+      MemorySink sink(reinterpret_cast<uint8_t*>(data), static_cast<size_t>(size));
+      core_->save(sink);
+    }
+    return out;
+  }
+
+  static PyReplay from_bytes(const py::bytes& data) {
+    char* pointer = nullptr;
+    Py_ssize_t size = 0;
+    if (PyBytes_AsStringAndSize(data.ptr(), &pointer, &size) != 0) throw py::error_already_set();
+    py::gil_scoped_release release;
+    MemorySource source(reinterpret_cast<const uint8_t*>(pointer), static_cast<size_t>(size));
+    return PyReplay(ReplayBuffer::load(source));
+  }
+
+  py::dict options() const {
+    const ReplayConfig& c = core_->config();
+    py::dict out;
+    out["alpha"] = c.alpha;
+    out["beta"] = core_->beta();
+    out["eps"] = c.eps;
+    out["mix_ratio"] = c.mix_ratio;
+    out["mix_with"] = c.mix_with == MixWith::prioritized ? "prioritized" : "uniform";
+    out["n_initial"] = c.n_initial;
+    out["max_predecessors"] = c.max_predecessors;
+    return out;
+  }
+
+  std::string sampler() const {
+    switch (core_->config().sampler) {
+      case SamplerKind::uniform: return "uniform";
+      case SamplerKind::prioritized: return "prioritized";
+      case SamplerKind::topological: return "topological";
+      case SamplerKind::uniform_state: return "uniform_state";
+      case SamplerKind::uniform_state_action: return "uniform_state_action";
+    }
+    return "?";
+  }
+
+  const ReplayBuffer& core() const { return *core_; }
+  ReplayBuffer& core() { return *core_; }
   const Shape& obs_shape() const { return obs_shape_; }
   py::dtype obs_dtype() const { return numpy_dtype(dtype_); }
 
@@ -182,11 +247,10 @@ class PyReplay {
     ReplayConfig c;
     c.sampler = parse_sampler(sampler);
     c.capacity = capacity;
-    c.features = 1;
     for (const auto dim : obs_shape) {
       if (dim <= 0) throw py::value_error("obs_shape: expected positive dimensions, got " + shape_str(obs_shape));
-      c.features *= dim;
     }
+    c.obs_shape.assign(obs_shape.begin(), obs_shape.end());
     c.dtype = dtype;
     c.num_envs = num_envs;
     c.seed = seed;
@@ -202,7 +266,7 @@ class PyReplay {
 
   Shape obs_shape_;
   ObsDtype dtype_;
-  ReplayBuffer core_;
+  std::unique_ptr<ReplayBuffer> core_;
 };
 
 }  // namespace
@@ -225,6 +289,14 @@ void bind_replay_buffer(py::module_& m) {
       .def("keys", &PyReplay::keys, py::arg("kind"))
       .def("state_keys", &PyReplay::state_keys, py::arg("index"))
       .def("get", &PyReplay::get, py::arg("index"))
+      .def("save", &PyReplay::save, py::arg("path"), "Writes a checkpoint to path (not atomically).")
+      .def_static("load", &PyReplay::load, py::arg("path"))
+      .def("to_bytes", &PyReplay::to_bytes)
+      .def_static("from_bytes", &PyReplay::from_bytes, py::arg("data"))
+      .def_property_readonly("options", &PyReplay::options)
+      .def_property_readonly("sampler", &PyReplay::sampler)
+      .def_property_readonly("seed", [](const PyReplay& self) { return self.core().config().seed; })
+      .def_property_readonly("num_envs", [](const PyReplay& self) { return self.core().config().num_envs; })
       .def("__len__", [](const PyReplay& self) { return self.core().size(); })
       .def_property_readonly("capacity", [](const PyReplay& self) { return self.core().capacity(); })
       .def_property_readonly("obs_shape", [](const PyReplay& self) { return py::tuple(py::cast(self.obs_shape())); })

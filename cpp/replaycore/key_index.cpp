@@ -91,4 +91,50 @@ void KeyIndex::copy_replay_counts(int64_t* out) const {
   for (size_t i = 0; i < dense_.size(); ++i) out[i] = buckets_[static_cast<size_t>(dense_[i])].replays;
 }
 
+void KeyIndex::save(Writer& out) const {
+  out.value<uint64_t>(buckets_.size());
+  for (const Bucket& bucket : buckets_) {
+    out.value(bucket.key);
+    out.value(bucket.dense_pos);
+    out.value(bucket.replays);
+    out.vector(bucket.slots);
+  }
+  out.vector(free_buckets_);
+  out.vector(dense_);
+  out.vector(bucket_of_slot_);
+  out.vector(pos_in_bucket_);
+  out.value(num_slots_);
+}
+
+void KeyIndex::load(Reader& in) {
+  const uint64_t n = in.value<uint64_t>();
+  if (n > bucket_of_slot_.size()) Reader::fail("more key buckets than slots");
+  std::vector<Bucket> buckets(static_cast<size_t>(n));
+  for (Bucket& bucket : buckets) {
+    bucket.key = in.value<uint64_t>();
+    bucket.dense_pos = in.value<int32_t>();
+    bucket.replays = in.value<int64_t>();
+    bucket.slots = in.vector<int32_t>();
+  }
+  auto free_buckets = in.vector<int32_t>();
+  auto dense = in.vector<int32_t>();
+  auto bucket_of_slot = in.vector<int32_t>();
+  auto pos_in_bucket = in.vector<int32_t>();
+  const int64_t num_slots = in.value<int64_t>();
+  if (bucket_of_slot.size() != bucket_of_slot_.size() || pos_in_bucket.size() != pos_in_bucket_.size()) {
+    Reader::fail("a key index has another capacity than its buffer");
+  }
+  bucket_of_key_.clear();
+  for (const int32_t id : dense) {
+    if (id < 0 || static_cast<uint64_t>(id) >= n) Reader::fail("a key index refers to a missing bucket");
+    bucket_of_key_[buckets[static_cast<size_t>(id)].key] = id;
+  }
+  buckets_ = std::move(buckets);
+  free_buckets_ = std::move(free_buckets);
+  dense_ = std::move(dense);
+  bucket_of_slot_ = std::move(bucket_of_slot);
+  pos_in_bucket_ = std::move(pos_in_bucket);
+  num_slots_ = num_slots;
+}
+
 }  // namespace replaycore

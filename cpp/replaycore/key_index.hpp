@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "rng.hpp"
+#include "serialization.hpp"
 
 namespace replaycore {
 
@@ -51,6 +52,10 @@ class KeyIndex {
   // One entry per present key, in dense order.
   void copy_keys(uint64_t* out) const;
   void copy_replay_counts(int64_t* out) const;
+
+  // Exact state, so that draws after a load equal draws without the save. O(slots + keys).
+  void save(Writer& out) const;
+  void load(Reader& in);  // requires the same capacity
 
  private:
   struct Bucket {

@@ -4,12 +4,20 @@
 #include <stdexcept>
 #include <string>
 
+#include "exact_hash.hpp"
 #include "hashing.hpp"
+#include "random_projection.hpp"
 
 namespace replaycore {
 
 namespace {
 using Lock = std::lock_guard<std::mutex>;
+
+int64_t element_count(const std::vector<int64_t>& shape) {
+  int64_t n = 1;
+  for (const int64_t dim : shape) n *= dim;
+  return n;
+}
 
 uint64_t state_action_key(uint64_t state_key, int64_t action) {
   return hash_combine(state_key, static_cast<uint64_t>(action));
@@ -18,7 +26,10 @@ uint64_t state_action_key(uint64_t state_key, int64_t action) {
 void check_config(const ReplayConfig& c, bool has_encoder) {
   auto fail = [](const std::string& message) { throw std::invalid_argument(message); };
   if (c.capacity <= 0) fail("capacity must be a positive integer, got " + std::to_string(c.capacity));
-  if (c.features <= 0) fail("observations must have at least one element");
+  if (c.obs_shape.empty()) fail("obs_shape must have at least one dimension");
+  for (const int64_t dim : c.obs_shape) {
+    if (dim <= 0) fail("obs_shape must have positive dimensions");
+  }
   if (c.num_envs <= 0 || c.num_envs > c.capacity) {
     fail("num_envs must be in [1, capacity], got " + std::to_string(c.num_envs));
   }
@@ -37,13 +48,13 @@ void check_config(const ReplayConfig& c, bool has_encoder) {
 ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEncoder> encoder)
     : config_((check_config(config, encoder != nullptr), config)),
       encoder_(std::move(encoder)),
-      frame_bytes_(config.features * static_cast<int64_t>(itemsize(config.dtype))),
+      frame_bytes_(element_count(config.obs_shape) * static_cast<int64_t>(itemsize(config.dtype))),
       ring_(config.capacity, frame_bytes_, config.num_envs),
       rng_(config.seed),
       transition_replays_(static_cast<size_t>(config.capacity), 0) {
   const int64_t n = config.capacity;
   if (encoder_) {
-    encoder_->bind_features(config.features);
+    encoder_->bind_features(element_count(config.obs_shape));
     states_ = std::make_unique<KeyIndex>(n);
     state_actions_ = std::make_unique<KeyIndex>(n);
   }
@@ -346,6 +357,162 @@ void ReplayBuffer::state_keys(int64_t count, const uint64_t* ids, uint64_t* out)
 Rng::State ReplayBuffer::rng_state() const {
   Lock lock(mutex_);
   return rng_.state();
+}
+
+}  // namespace replaycore
+
+namespace replaycore {
+
+namespace {
+enum class EncoderTag : uint8_t { none = 0, random_projection = 1, exact_hash = 2 };
+
+void save_config(Writer& out, const ReplayConfig& c) {
+  out.value(static_cast<uint8_t>(c.sampler));
+  out.value(c.capacity);
+  out.vector(c.obs_shape);
+  out.value(static_cast<uint8_t>(c.dtype));
+  out.value(c.num_envs);
+  out.value(c.seed);
+  out.value(c.alpha);
+  out.value(c.beta);
+  out.value(c.eps);
+  out.value(c.mix_ratio);
+  out.value(static_cast<uint8_t>(c.mix_with));
+  out.value(c.n_initial);
+  out.value(c.max_predecessors);
+}
+
+ReplayConfig load_config(Reader& in) {
+  ReplayConfig c;
+  const uint8_t sampler = in.value<uint8_t>();
+  if (sampler > static_cast<uint8_t>(SamplerKind::uniform_state_action)) Reader::fail("unknown sampler");
+  c.sampler = static_cast<SamplerKind>(sampler);
+  c.capacity = in.value<int64_t>();
+  c.obs_shape = in.vector<int64_t>();
+  const uint8_t dtype = in.value<uint8_t>();
+  if (dtype > static_cast<uint8_t>(ObsDtype::float32)) Reader::fail("unknown observation dtype");
+  c.dtype = static_cast<ObsDtype>(dtype);
+  c.num_envs = in.value<int64_t>();
+  c.seed = in.value<uint64_t>();
+  c.alpha = in.value<double>();
+  c.beta = in.value<double>();
+  c.eps = in.value<double>();
+  c.mix_ratio = in.value<double>();
+  const uint8_t mix_with = in.value<uint8_t>();
+  if (mix_with > static_cast<uint8_t>(MixWith::uniform)) Reader::fail("unknown mixing sampler");
+  c.mix_with = static_cast<MixWith>(mix_with);
+  c.n_initial = in.value<int>();
+  c.max_predecessors = in.value<int>();
+  return c;
+}
+
+void save_encoder(Writer& out, const StateEncoder* encoder) {
+  if (const auto* projection = dynamic_cast<const RandomProjection*>(encoder)) {
+    out.value(static_cast<uint8_t>(EncoderTag::random_projection));
+    out.value(projection->dim());
+    out.value(projection->decimals());
+    out.value(projection->seed());
+  } else if (dynamic_cast<const ExactHash*>(encoder)) {
+    out.value(static_cast<uint8_t>(EncoderTag::exact_hash));
+  } else if (encoder == nullptr) {
+    out.value(static_cast<uint8_t>(EncoderTag::none));
+  } else {
+    throw std::invalid_argument("cannot checkpoint a buffer with a custom encoder type");
+  }
+}
+
+std::shared_ptr<StateEncoder> load_encoder(Reader& in) {
+  switch (static_cast<EncoderTag>(in.value<uint8_t>())) {
+    case EncoderTag::none: return nullptr;
+    case EncoderTag::random_projection: {
+      const int dim = in.value<int>();
+      const int decimals = in.value<int>();
+      const uint64_t seed = in.value<uint64_t>();
+      return std::make_shared<RandomProjection>(dim, decimals, seed);
+    }
+    case EncoderTag::exact_hash: return std::make_shared<ExactHash>();
+  }
+  Reader::fail("unknown encoder");
+}
+}  // namespace
+
+void ReplayBuffer::save_payload(Writer& out) const {
+  save_config(out, config_);
+  save_encoder(out, encoder_.get());
+  const Rng::State& rng = rng_.state();
+  out.value(rng);
+  out.value(max_priority_);
+  out.vector(transition_replays_);
+  ring_.save(out);
+  if (states_) {
+    states_->save(out);
+    state_actions_->save(out);
+  }
+  if (tree_) out.vector(priorities_);
+  if (graph_) {
+    graph_->save(out);
+    terminals_->save(out);
+    search_->save(out);
+  }
+}
+
+void ReplayBuffer::load_state(Reader& in) {
+  rng_.set_state(in.value<Rng::State>());
+  max_priority_ = in.value<double>();
+  auto replays = in.vector<int64_t>();
+  if (replays.size() != transition_replays_.size()) Reader::fail("replay counters do not match the capacity");
+  transition_replays_ = std::move(replays);
+  ring_.load(in);
+  if (states_) {
+    states_->load(in);
+    state_actions_->load(in);
+  }
+  if (tree_) {
+    auto priorities = in.vector<double>();
+    if (priorities.size() != priorities_.size()) Reader::fail("priorities do not match the capacity");
+    priorities_ = std::move(priorities);
+    // The tree is a function of its leaves, so rebuilding it gives the saved tree exactly.
+    for (uint64_t id = ring_.oldest_id(); id < ring_.total_added(); ++id) {
+      const int64_t slot = ring_.slot_of(id);
+      const double priority = priorities_[static_cast<size_t>(slot)];
+      if (!(priority > 0.0) || !std::isfinite(priority)) Reader::fail("a priority is not a positive number");
+      tree_->set(slot, std::pow(priority, config_.alpha));
+    }
+  }
+  if (graph_) {
+    graph_->load(in);
+    terminals_->load(in);
+    search_->load(in);
+  }
+  in.expect_end();
+}
+
+uint64_t ReplayBuffer::checkpoint_bytes() const {
+  Lock lock(mutex_);
+  CountingSink counter;
+  Writer measure(counter);
+  save_payload(measure);
+  return kCheckpointHeaderBytes + counter.count() + kCheckpointTrailerBytes;
+}
+
+void ReplayBuffer::save(Sink& sink) const {
+  Lock lock(mutex_);
+  CountingSink counter;
+  Writer measure(counter);
+  save_payload(measure);
+  Writer out(sink);
+  out.begin(counter.count());
+  save_payload(out);
+  out.finish();
+}
+
+std::unique_ptr<ReplayBuffer> ReplayBuffer::load(Source& source) {
+  Reader in(source);
+  const ReplayConfig config = load_config(in);
+  std::shared_ptr<StateEncoder> encoder = load_encoder(in);
+  auto buffer = std::make_unique<ReplayBuffer>(config, std::move(encoder));
+  buffer->load_state(in);
+  return buffer;
 }
 
 }  // namespace replaycore

@@ -27,6 +27,7 @@
 #include "obs_dtype.hpp"
 #include "reverse_graph.hpp"
 #include "rng.hpp"
+#include "serialization.hpp"
 #include "state_encoder.hpp"
 #include "sum_tree.hpp"
 #include "topological_search.hpp"
@@ -41,7 +42,7 @@ enum class CountKind { transition, state, state_action };
 struct ReplayConfig {
   SamplerKind sampler = SamplerKind::uniform;
   int64_t capacity = 0;
-  int64_t features = 0;  // elements per observation
+  std::vector<int64_t> obs_shape;  // one observation; its product is the element count
   ObsDtype dtype = ObsDtype::uint8;
   int64_t num_envs = 1;  // interleaved streams, for observation sharing
   uint64_t seed = 0;
@@ -127,7 +128,17 @@ class ReplayBuffer {
 
   Rng::State rng_state() const;
 
+  // Checkpoints (format in serialization.hpp): the configuration, the encoder's settings,
+  // the live transitions, every index, the search state, the counters and the RNG, so the
+  // samples after a load equal those without the save. Streaming: O(checkpoint bytes) time,
+  // O(1) extra memory for a file sink. load throws std::invalid_argument on any bad input.
+  uint64_t checkpoint_bytes() const;
+  void save(Sink& sink) const;
+  static std::unique_ptr<ReplayBuffer> load(Source& source);
+
  private:
+  void save_payload(Writer& out) const;
+  void load_state(Reader& in);
   void evict_oldest();
   void index_new(uint64_t id, uint64_t state_key, uint64_t next_key);
   void draw_prioritized(int64_t count, uint64_t* ids, float* weights);

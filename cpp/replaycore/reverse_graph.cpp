@@ -55,4 +55,18 @@ void ReverseGraph::expand(uint64_t key, int max_predecessors, Rng& rng, std::vec
   }
 }
 
+void ReverseGraph::save(Writer& out) const {
+  edges_.save(out);
+  nodes_.save(out);
+  out.vector(state_key_of_slot_);
+}
+
+void ReverseGraph::load(Reader& in) {
+  edges_.load(in);
+  nodes_.load(in);
+  auto keys = in.vector<uint64_t>();
+  if (keys.size() != state_key_of_slot_.size()) Reader::fail("the graph has another capacity than its buffer");
+  state_key_of_slot_ = std::move(keys);
+}
+
 }  // namespace replaycore

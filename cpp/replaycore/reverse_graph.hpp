@@ -38,6 +38,9 @@ class ReverseGraph {
 
   uint64_t state_key_of_slot(int64_t slot) const { return state_key_of_slot_[static_cast<size_t>(slot)]; }
 
+  void save(Writer& out) const;
+  void load(Reader& in);
+
  private:
   KeyIndex edges_;  // slot -> edge bucket, key = hash(s', s)
   KeyIndex nodes_;  // edge bucket id -> node bucket, key = s'

@@ -73,4 +73,21 @@ void TopologicalSearch::draw(int64_t count, const ReverseGraph& graph, const Key
   }
 }
 
+void TopologicalSearch::save(Writer& out) const {
+  out.vector(std::vector<uint64_t>(frontier_.begin(), frontier_.end()));
+  out.vector(std::vector<uint64_t>(expanded_.begin(), expanded_.end()));
+  out.vector(std::vector<uint64_t>(queued_ids_.begin(), queued_ids_.end()));
+  out.value(sweeps_);
+}
+
+void TopologicalSearch::load(Reader& in) {
+  const auto frontier = in.vector<uint64_t>();
+  const auto expanded = in.vector<uint64_t>();
+  const auto queued = in.vector<uint64_t>();
+  frontier_.assign(frontier.begin(), frontier.end());
+  expanded_ = std::unordered_set<uint64_t>(expanded.begin(), expanded.end());
+  queued_ids_.assign(queued.begin(), queued.end());
+  sweeps_ = in.value<int64_t>();
+}
+
 }  // namespace replaycore

@@ -16,6 +16,7 @@
 #include "key_index.hpp"
 #include "reverse_graph.hpp"
 #include "rng.hpp"
+#include "serialization.hpp"
 #include "transition_ring.hpp"
 
 namespace replaycore {
@@ -31,6 +32,8 @@ class TopologicalSearch {
             Rng& rng, std::vector<uint64_t>& out);
 
   void reset();
+  void save(Writer& out) const;
+  void load(Reader& in);
   int64_t sweeps_started() const { return sweeps_; }
   int64_t queued() const { return static_cast<int64_t>(queued_ids_.size()); }
   int64_t frontier_size() const { return static_cast<int64_t>(frontier_.size()); }

@@ -1,5 +1,6 @@
 #include "transition_ring.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
@@ -110,6 +111,68 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
     if (rewards) rewards[i] = rewards_[slot];
     if (terminated) terminated[i] = terminated_[slot] != 0;
     if (truncated) truncated[i] = truncated_[slot] != 0;
+  }
+}
+
+void TransitionRing::save(Writer& out) const {
+  out.value(size_);
+  out.value(total_);
+  out.vector(next_frame_);
+  out.vector(actions_);
+  out.vector(rewards_);
+  out.vector(terminated_);
+  out.vector(truncated_);
+  out.vector(pool_);
+  out.vector(free_pool_frames_);
+  out.value(pooled_in_use_);
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  const uint64_t envs = static_cast<uint64_t>(num_envs_);
+  for (uint64_t id = oldest_id(); id < total_; ++id) out.bytes(obs_frame(id), bytes);
+  // Provisional next_obs frames of the newest transitions (no later obs shares them yet).
+  for (uint64_t id = std::max(oldest_id(), total_ >= envs ? total_ - envs : 0); id < total_; ++id) {
+    const int64_t frame = next_frame_[static_cast<size_t>(slot_of(id))];
+    if (frame < num_frames_) out.bytes(frame_ptr(frame), bytes);
+  }
+}
+
+void TransitionRing::load(Reader& in) {
+  const int64_t size = in.value<int64_t>();
+  const uint64_t total = in.value<uint64_t>();
+  auto next_frame = in.vector<int64_t>();
+  auto actions = in.vector<int64_t>();
+  auto rewards = in.vector<float>();
+  auto terminated = in.vector<uint8_t>();
+  auto truncated = in.vector<uint8_t>();
+  auto pool = in.vector<uint8_t>();
+  auto free_pool_frames = in.vector<int64_t>();
+  const int64_t pooled_in_use = in.value<int64_t>();
+  const size_t cap = static_cast<size_t>(capacity_);
+  if (size < 0 || size > capacity_ || total < static_cast<uint64_t>(size) || next_frame.size() != cap ||
+      actions.size() != cap || rewards.size() != cap || terminated.size() != cap || truncated.size() != cap ||
+      pool.size() % static_cast<size_t>(frame_bytes_) != 0) {
+    Reader::fail("the transition ring does not match the buffer's capacity or observation size");
+  }
+  const int64_t pool_frames = static_cast<int64_t>(pool.size()) / frame_bytes_;
+  for (const int64_t frame : next_frame) {
+    if (frame < 0 || frame >= num_frames_ + pool_frames) Reader::fail("a next_obs refers to a missing frame");
+  }
+  size_ = size;
+  total_ = total;
+  next_frame_ = std::move(next_frame);
+  actions_ = std::move(actions);
+  rewards_ = std::move(rewards);
+  terminated_ = std::move(terminated);
+  truncated_ = std::move(truncated);
+  pool_ = std::move(pool);
+  free_pool_frames_ = std::move(free_pool_frames);
+  pooled_in_use_ = pooled_in_use;
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  const uint64_t frames = static_cast<uint64_t>(num_frames_);
+  const uint64_t envs = static_cast<uint64_t>(num_envs_);
+  for (uint64_t id = oldest_id(); id < total_; ++id) in.bytes(ring_frame(static_cast<int64_t>(id % frames)), bytes);
+  for (uint64_t id = std::max(oldest_id(), total_ >= envs ? total_ - envs : 0); id < total_; ++id) {
+    const int64_t frame = next_frame_[static_cast<size_t>(slot_of(id))];
+    if (frame < num_frames_) in.bytes(ring_frame(frame), bytes);
   }
 }
 

@@ -19,6 +19,8 @@
 #include <memory>
 #include <vector>
 
+#include "serialization.hpp"
+
 namespace replaycore {
 
 class TransitionRing {
@@ -51,6 +53,10 @@ class TransitionRing {
   float reward(int64_t slot) const { return rewards_[static_cast<size_t>(slot)]; }
   bool terminated(int64_t slot) const { return terminated_[static_cast<size_t>(slot)] != 0; }
   bool truncated(int64_t slot) const { return truncated_[static_cast<size_t>(slot)] != 0; }
+
+  // Live transitions and the frames they use; unused frames are not written. O(live bytes).
+  void save(Writer& out) const;
+  void load(Reader& in);  // requires the same capacity, frame size and num_envs
 
   // Frames in the overflow pool that live transitions use (episode ends, resets).
   int64_t pooled_frames() const { return pooled_in_use_; }

@@ -14,6 +14,7 @@ from replaycore.buffers import (
     UniformReplay,
     UniformStateActionReplay,
     UniformStateReplay,
+    load,
     make_buffer,
 )
 from replaycore.encoders import ExactHash, RandomProjection, StateEncoder
@@ -37,5 +38,6 @@ __all__ = [
     "UniformStateActionReplay",
     "UniformStateReplay",
     "make_buffer",
+    "load",
     "__version__",
 ]

@@ -1,6 +1,7 @@
 """The five replay buffers and make_buffer."""
 
 from replaycore.buffers.base import ReplayBuffer
+from replaycore.buffers.checkpoint import from_bytes, load
 from replaycore.buffers.prioritized import PrioritizedReplay
 from replaycore.buffers.registry import BUFFERS, make_buffer
 from replaycore.buffers.topological import TopologicalReplay
@@ -16,5 +17,7 @@ __all__ = [
     "UniformReplay",
     "UniformStateActionReplay",
     "UniformStateReplay",
+    "from_bytes",
+    "load",
     "make_buffer",
 ]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any, ClassVar, Literal
 
+import os
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -65,7 +67,7 @@ class ReplayBuffer:
         capacity = check.integer("capacity", capacity, minimum=1)
         shape = check.obs_shape(obs_shape)
         dtype = check.obs_dtype(obs_dtype)
-        self.seed = check.seed(seed)
+        seed = check.seed(seed)
         num_envs = check.integer("num_envs", num_envs, minimum=1)
         if num_envs > capacity:
             raise ValueError(f"num_envs: expected at most capacity ({capacity}), got {num_envs}")
@@ -78,7 +80,7 @@ class ReplayBuffer:
             if encoder is not None:
                 raise ValueError("encoder: must be None when track_states=False")
         elif encoder is None:
-            encoder = RandomProjection(seed=self.seed)
+            encoder = RandomProjection(seed=seed)
         options = {**_CORE_DEFAULTS, **(_options or {})}
         self._core = _core.ReplayCore(
             sampler=self.sampler,
@@ -86,7 +88,7 @@ class ReplayBuffer:
             obs_shape=list(shape),
             obs_dtype=dtype,
             num_envs=num_envs,
-            seed=self.seed,
+            seed=seed,
             encoder=encoder,
             **options,
         )
@@ -133,6 +135,49 @@ class ReplayBuffer:
         """
         self._core.update_priorities(index, td_error)
 
+    # -- checkpoints ----------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Writes a checkpoint atomically: to a temporary file in the same folder, flushed to
+        disk, then renamed over ``path``. A failed or interrupted save leaves an existing
+        checkpoint at ``path`` untouched. Load it with :func:`replaycore.load`.
+
+        The checkpoint holds the transitions, every index (state buckets, sum tree, graph and
+        search frontier), the replay counters and the RNG state, so samples after loading are
+        identical to samples without the save. A shared encoder is saved by its settings; the
+        loaded buffer gets its own copy.
+        """
+        path = os.fspath(path)
+        temporary = f"{path}.tmp-{os.getpid()}"
+        try:
+            self._core.save(temporary)
+            with open(temporary, "rb") as written:
+                os.fsync(written.fileno())
+            os.replace(temporary, path)
+        except BaseException:
+            if os.path.exists(temporary):
+                os.remove(temporary)
+            raise
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> ReplayBuffer:
+        """Loads a checkpoint written by :meth:`save`; raises ValueError when the file holds
+        another kind of buffer than ``cls`` (``ReplayBuffer.load`` accepts any kind)."""
+        from replaycore.buffers.checkpoint import load
+
+        return load(path, expected=None if cls is ReplayBuffer else cls)
+
+    def __reduce__(self):
+        # Pickle goes through the checkpoint format (one copy of the data in memory).
+        from replaycore.buffers.checkpoint import from_bytes
+
+        return from_bytes, (self._core.to_bytes(),)
+
+    @classmethod
+    def _wrap(cls, core: Any) -> ReplayBuffer:
+        buffer = cls.__new__(cls)
+        buffer._core = core
+        return buffer
+
     # -- reading --------------------------------------------------------------------------
     def get(self, index: ArrayLike) -> Transitions:
         """The stored transitions with the given live indices."""
@@ -156,6 +201,15 @@ class ReplayBuffer:
 
     def __len__(self) -> int:
         return len(self._core)
+
+    @property
+    def seed(self) -> int:
+        """The seed the sampling RNG started from."""
+        return self._core.seed
+
+    @property
+    def num_envs(self) -> int:
+        return self._core.num_envs
 
     @property
     def capacity(self) -> int:

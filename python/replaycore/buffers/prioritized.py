@@ -42,8 +42,14 @@ class PrioritizedReplay(ReplayBuffer):
             "eps": check.real("eps", eps, 0.0, low_open=True),
         }
         super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **common)
-        self.alpha = alpha
-        self.eps = eps
+
+    @property
+    def alpha(self) -> float:
+        return self._core.options["alpha"]
+
+    @property
+    def eps(self) -> float:
+        return self._core.options["eps"]
 
     @property
     def beta(self) -> float:

@@ -47,10 +47,22 @@ class TopologicalReplay(PrioritizedReplay):
             "max_predecessors": check.integer("max_predecessors", max_predecessors, minimum=1),
         }
         super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **per_and_common)
-        self.mix_ratio = mix_ratio
-        self.mix_with = mix_with
-        self.n_initial = n_initial
-        self.max_predecessors = max_predecessors
+
+    @property
+    def mix_ratio(self) -> float:
+        return self._core.options["mix_ratio"]
+
+    @property
+    def mix_with(self) -> str:
+        return self._core.options["mix_with"]
+
+    @property
+    def n_initial(self) -> int:
+        return self._core.options["n_initial"]
+
+    @property
+    def max_predecessors(self) -> int:
+        return self._core.options["max_predecessors"]
 
     @property
     def num_terminal_states(self) -> int:
