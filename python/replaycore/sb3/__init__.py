@@ -1,0 +1,44 @@
+"""Drop-in replaycore replay buffers for stable-baselines3 and CleanRL-style scripts.
+
+Needs stable-baselines3 (``pip install 'replaycore[sb3]'``)::
+
+    from replaycore.sb3 import DQN, UniformStateReplayBuffer
+
+    model = DQN("MlpPolicy", env, replay_buffer_class=UniformStateReplayBuffer,
+                replay_buffer_kwargs=dict(encoder=replaycore.ExactHash()))
+
+In a CleanRL-style script, replace ``stable_baselines3.common.buffers.ReplayBuffer`` with any
+of the buffer classes; the constructor and ``add``/``sample`` calls stay as they are.
+"""
+
+from replaycore.sb3.base import ReplaycoreReplayBuffer
+from replaycore.sb3.buffers import (
+    PrioritizedReplayBuffer,
+    TopologicalReplayBuffer,
+    UniformReplayBuffer,
+    UniformStateActionReplayBuffer,
+    UniformStateReplayBuffer,
+)
+from replaycore.sb3.dqn import DQN
+from replaycore.sb3.samples import WeightedReplayBufferSamples
+
+# Short buffer names (as in replaycore.make_buffer) to SB3 buffer classes.
+SB3_BUFFERS: dict[str, type[ReplaycoreReplayBuffer]] = {
+    "uer": UniformReplayBuffer,
+    "per": PrioritizedReplayBuffer,
+    "ter": TopologicalReplayBuffer,
+    "usr": UniformStateReplayBuffer,
+    "usar": UniformStateActionReplayBuffer,
+}
+
+__all__ = [
+    "DQN",
+    "SB3_BUFFERS",
+    "PrioritizedReplayBuffer",
+    "ReplaycoreReplayBuffer",
+    "TopologicalReplayBuffer",
+    "UniformReplayBuffer",
+    "UniformStateActionReplayBuffer",
+    "UniformStateReplayBuffer",
+    "WeightedReplayBufferSamples",
+]

@@ -1,0 +1,205 @@
+"""ReplaycoreReplayBuffer: stable-baselines3's ReplayBuffer interface over a replaycore buffer."""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any, ClassVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import BaseBuffer, ReplayBuffer
+from stable_baselines3.common.vec_env import VecNormalize
+
+from replaycore.buffers.base import ReplayBuffer as CoreReplayBuffer
+from replaycore.sb3.infos import truncation_flags
+from replaycore.sb3.samples import WeightedReplayBufferSamples
+from replaycore.sb3.spaces import check_action_space, observation_layout
+from replaycore.torch_output import to_tensor
+
+# Constructor arguments of the replaycore buffer that this class derives from SB3's arguments.
+_DERIVED = ("capacity", "obs_shape", "obs_dtype", "num_envs")
+
+
+class ReplaycoreReplayBuffer(ReplayBuffer):
+    """An SB3 :class:`~stable_baselines3.common.buffers.ReplayBuffer` whose storage and sampling
+    are a replaycore buffer (``replaycore_class``); SB3's numpy arrays are never allocated.
+
+    Constructor: SB3's, then replaycore's options as keywords (``seed``, ``encoder``,
+    ``track_states``, PER's ``alpha``/``beta``/``eps``, TER's ``mix_ratio``...)::
+
+        (buffer_size, observation_space, action_space, device="auto", n_envs=1,
+         optimize_memory_usage=False, handle_timeout_termination=True, **options)
+
+    The device may be passed positionally, as CleanRL does.
+
+    * ``buffer_size`` is in transitions, as in SB3: the buffer keeps
+      ``max(buffer_size // n_envs, 1)`` rows of ``n_envs`` transitions.
+    * ``optimize_memory_usage`` is accepted and has no effect: replaycore always stores an
+      observation once when it is the previous step's ``next_obs`` of the same env, and stores
+      ``next_obs`` apart at episode ends, so there is nothing to trade. Unlike SB3, it may be
+      combined with ``handle_timeout_termination``.
+    * ``handle_timeout_termination``: a step whose info says ``TimeLimit.truncated`` is stored
+      as truncated, not terminated, so its ``dones`` is 0 and TD targets bootstrap through it.
+      When off, ``done`` is stored as given (truncations the loop reports as done are terminal).
+    * ``seed`` (default ``None``): seeds replaycore's sampling RNG. ``None`` draws it from
+      numpy's global RNG, which SB3 seeds with the algorithm's ``seed``, so ``DQN(seed=...)``
+      runs are reproducible as with SB3's own buffer.
+
+    Observations are stored as uint8, bool or float32 (see :mod:`replaycore.sb3.spaces`), and
+    sampled observations keep that dtype. Actions must be Discrete.
+    """
+
+    replaycore_class: ClassVar[type[CoreReplayBuffer]]
+    # Whether the sampler has priorities; replaycore.sb3.DQN then weights the loss and updates them.
+    prioritized: ClassVar[bool] = False
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        **options: Any,
+    ) -> None:
+        buffer_size = _positive_int("buffer_size", buffer_size)
+        n_envs = _positive_int("n_envs", n_envs)
+        derived = sorted(set(_DERIVED) & set(options))
+        if derived:
+            raise TypeError(
+                f"{', '.join(derived)}: set from buffer_size, observation_space and n_envs; "
+                "do not pass them as options"
+            )
+        check_action_space(action_space)
+        self.stored_obs_shape, self.stored_obs_dtype = observation_layout(observation_space)
+        # BaseBuffer.__init__, not ReplayBuffer.__init__: the latter allocates SB3's arrays.
+        BaseBuffer.__init__(self, buffer_size, observation_space, action_space, device, n_envs=n_envs)
+        self.buffer_size = max(buffer_size // n_envs, 1)  # rows of n_envs transitions, as in SB3
+        self.optimize_memory_usage = bool(optimize_memory_usage)
+        self.handle_timeout_termination = bool(handle_timeout_termination)
+        if options.get("seed") is None:
+            options["seed"] = int(np.random.randint(0, 2**63 - 1, dtype=np.int64))
+        self.options = options
+        self.replaycore_buffer = self._new_replaycore_buffer()
+
+    def _new_replaycore_buffer(self) -> CoreReplayBuffer:
+        return self.replaycore_class(
+            self.buffer_size * self.n_envs,
+            self.stored_obs_shape,
+            self.stored_obs_dtype,
+            num_envs=self.n_envs,
+            **self.options,
+        )
+
+    # -- adding ---------------------------------------------------------------------------
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]] | dict[str, Any],
+    ) -> None:
+        """Adds one step of every env: each argument has ``n_envs`` rows.
+
+        ``infos`` is SB3's list of per-env dicts or a gymnasium vector env's info dict; it is
+        read only for time limits, when ``handle_timeout_termination`` is on.
+        """
+        n = self.n_envs
+        obs = self._stored_observations("obs", obs)
+        next_obs = self._stored_observations("next_obs", next_obs)
+        action = self._per_env("action", action, np.int64)
+        reward = self._per_env("reward", reward, np.float32)
+        done = self._per_env("done", done, np.bool_)
+        if self.handle_timeout_termination:
+            truncated = truncation_flags(infos, n)
+            terminated = done & ~truncated
+        else:
+            truncated = np.zeros(n, dtype=bool)
+            terminated = done
+        self.replaycore_buffer.add_batch(obs, action, reward, next_obs, terminated, truncated)
+        self.pos += 1
+        if self.pos == self.buffer_size:
+            self.full = True
+            self.pos = 0
+
+    def _stored_observations(self, name: str, value: Any) -> np.ndarray:
+        array = np.asarray(value)
+        expected = (self.n_envs, *self.stored_obs_shape)
+        if array.size != int(np.prod(expected)):
+            raise ValueError(f"{name}: expected {self.n_envs} observation(s) of shape {self.obs_shape}, got shape {array.shape}")
+        return np.ascontiguousarray(array.reshape(expected), dtype=self.stored_obs_dtype)
+
+    def _per_env(self, name: str, value: Any, dtype: Any) -> np.ndarray:
+        array = np.asarray(value)
+        if array.size != self.n_envs:
+            raise ValueError(f"{name}: expected {self.n_envs} value(s), one per env, got shape {array.shape}")
+        return np.ascontiguousarray(array.reshape(self.n_envs), dtype=dtype)
+
+    # -- sampling -------------------------------------------------------------------------
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> WeightedReplayBufferSamples:
+        """Draws ``batch_size`` transitions with replaycore's sampler, as tensors on ``self.device``.
+
+        Shapes are SB3's: ``observations``/``next_observations`` ``(B, *obs_shape)``, ``actions``
+        int64 ``(B, 1)``, ``dones`` and ``rewards`` float32 ``(B, 1)``, ``discounts`` None (one-step
+        returns: the algorithm's gamma applies). ``env`` (a VecNormalize) normalizes observations
+        and rewards as in SB3. The result also has ``weights`` and ``indices``
+        (see :class:`WeightedReplayBufferSamples`).
+        """
+        batch = self.replaycore_buffer.sample(batch_size)
+        obs = self._normalize_obs(batch.obs, env)
+        next_obs = self._normalize_obs(batch.next_obs, env)
+        reward = self._normalize_reward(batch.reward.reshape(-1, 1), env)
+        return WeightedReplayBufferSamples(
+            observations=self._tensor(obs),
+            actions=self._tensor(batch.action.reshape(-1, 1)),
+            next_observations=self._tensor(next_obs),
+            dones=self._tensor(batch.terminated.astype(np.float32).reshape(-1, 1)),
+            rewards=self._tensor(np.asarray(reward, dtype=np.float32)),
+            discounts=None,
+            weights=self._tensor(batch.weight.reshape(-1, 1)),
+            indices=batch.index,
+        )
+
+    def _tensor(self, array: np.ndarray) -> th.Tensor:
+        # The sampled arrays are fresh, so sharing their memory (CPU) or pinning them (CUDA) is safe.
+        return to_tensor(array, self.device)
+
+    def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> WeightedReplayBufferSamples:
+        raise NotImplementedError(
+            f"{type(self).__name__} samples inside replaycore's C++ core: call sample(batch_size), "
+            "there are no SB3 row indices to read"
+        )
+
+    def update_priorities(self, indices: Any, td_errors: Any) -> None:
+        """Sets the priorities of sampled ``indices`` from their TD errors (no-op without priorities).
+
+        ``td_errors`` may be a numpy array or a torch tensor on any device.
+        """
+        if isinstance(td_errors, th.Tensor):
+            td_errors = td_errors.detach().reshape(-1).cpu().numpy()
+        if isinstance(indices, th.Tensor):
+            indices = indices.detach().reshape(-1).cpu().numpy()
+        self.replaycore_buffer.update_priorities(np.asarray(indices).reshape(-1), np.asarray(td_errors).reshape(-1))
+
+    # -- bookkeeping ----------------------------------------------------------------------
+    def size(self) -> int:
+        """Rows of ``n_envs`` transitions held, as SB3 counts (at most ``buffer_size``)."""
+        return len(self.replaycore_buffer) // self.n_envs
+
+    def reset(self) -> None:
+        """Empties the buffer: a fresh replaycore buffer with the same options and seed."""
+        super().reset()
+        self.replaycore_buffer = self._new_replaycore_buffer()
+
+
+def _positive_int(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name}: expected an integer, got {type(value).__name__} {value!r}")
+    if value < 1:
+        raise ValueError(f"{name}: expected an integer >= 1, got {value}")
+    return int(value)

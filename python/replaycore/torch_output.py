@@ -1,0 +1,113 @@
+"""Sampled batches as torch tensors on a device, with as few copies as the device allows.
+
+torch is optional: this module imports it only when one of its functions is called, so
+``import replaycore`` never imports torch.
+
+Copies per array, for a batch the buffer has just sampled (its arrays are fresh and owned):
+
+* CPU: none. The tensor shares the numpy array's memory (``torch.from_numpy``).
+* CUDA: one host copy into page-locked (pinned) memory, then an asynchronous host-to-device
+  transfer (``non_blocking=True``) that overlaps with whatever the GPU is doing. A plain
+  ``tensor.to("cuda")`` from pageable memory also stages through a pinned buffer, but
+  synchronously. The transfer is queued on the current CUDA stream, so kernels launched
+  after it on that stream see the data.
+* Any other device (``mps``, ``xpu``, ``meta``...): torch's own ``tensor.to(device)``.
+
+``index`` stays a numpy array: it goes back to ``buffer.update_priorities``, never to a network.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+
+from replaycore.batch import Batch
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    import torch
+
+    from replaycore.buffers.base import ReplayBuffer
+
+__all__ = ["TorchBatch", "batch_to_torch", "resolve_device", "sample_torch", "to_tensor"]
+
+
+class TorchBatch(NamedTuple):
+    """A :class:`~replaycore.Batch` whose arrays are torch tensors on one device.
+
+    Shapes and dtypes are the Batch's: ``obs`` and ``next_obs`` ``(B, *obs_shape)`` in the
+    buffer's observation dtype, ``action`` int64 ``(B,)``, ``reward`` float32 ``(B,)``,
+    ``terminated`` bool ``(B,)``, ``weight`` float32 ``(B,)``; ``index`` is numpy int64 ``(B,)``.
+    """
+
+    obs: torch.Tensor
+    action: torch.Tensor
+    reward: torch.Tensor
+    next_obs: torch.Tensor
+    terminated: torch.Tensor
+    weight: torch.Tensor
+    index: np.ndarray
+
+
+def _import_torch() -> Any:
+    try:
+        import torch
+    except ImportError as error:  # pragma: no cover - exercised only without torch
+        raise ImportError(
+            "replaycore's torch output needs torch: pip install 'replaycore[torch]'"
+        ) from error
+    return torch
+
+
+def resolve_device(device: Any = None) -> torch.device:
+    """``device`` as a ``torch.device``: ``None`` means the CPU; strings like ``"cuda:0"`` are parsed."""
+    torch = _import_torch()
+    if device is None:
+        return torch.device("cpu")
+    if isinstance(device, torch.device):
+        return device
+    if isinstance(device, str):
+        return torch.device(device)
+    raise TypeError(f"device: expected a torch.device, a string such as 'cuda' or None, got {type(device).__name__}")
+
+
+def to_tensor(array: np.ndarray, device: Any = None, *, pin_memory: bool | None = None) -> torch.Tensor:
+    """One numpy array as a tensor on ``device`` (see the module docstring for the copies made).
+
+    ``pin_memory`` (CUDA only; default ``True`` there) stages the array in pinned memory and
+    transfers it with ``non_blocking=True``; ``False`` makes a plain synchronous transfer.
+    The array must not be changed while a non-blocking transfer may still be reading it; with
+    pinning the transfer reads the pinned copy, never ``array`` itself.
+    """
+    torch = _import_torch()
+    target = resolve_device(device)
+    if not array.flags.writeable:
+        # torch.from_numpy cannot share read-only memory without warning; copy it once.
+        array = array.copy()
+    tensor = torch.from_numpy(array)  # shares memory with array: no copy
+    if target.type == "cpu":
+        return tensor
+    if target.type == "cuda" and (pin_memory is None or pin_memory):
+        return tensor.pin_memory().to(target, non_blocking=True)
+    return tensor.to(target)
+
+
+def batch_to_torch(batch: Batch, device: Any = None, *, pin_memory: bool | None = None) -> TorchBatch:
+    """Every array of ``batch`` but ``index`` as a tensor on ``device`` (default: the CPU)."""
+    if not isinstance(batch, Batch):
+        raise TypeError(f"batch: expected a replaycore.Batch, got {type(batch).__name__}")
+    target = resolve_device(device)
+    return TorchBatch(
+        obs=to_tensor(batch.obs, target, pin_memory=pin_memory),
+        action=to_tensor(batch.action, target, pin_memory=pin_memory),
+        reward=to_tensor(batch.reward, target, pin_memory=pin_memory),
+        next_obs=to_tensor(batch.next_obs, target, pin_memory=pin_memory),
+        terminated=to_tensor(batch.terminated, target, pin_memory=pin_memory),
+        weight=to_tensor(batch.weight, target, pin_memory=pin_memory),
+        index=batch.index,
+    )
+
+
+def sample_torch(buffer: ReplayBuffer, batch_size: int, device: Any = None, *, pin_memory: bool | None = None) -> TorchBatch:
+    """``buffer.sample(batch_size)`` as a :class:`TorchBatch` on ``device``."""
+    return batch_to_torch(buffer.sample(batch_size), device, pin_memory=pin_memory)
