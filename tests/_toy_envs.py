@@ -25,7 +25,7 @@ class ChainEnv(gym.Env):
         elif observation == "image":
             self.observation_space = gym.spaces.Box(0, 255, (40, 40, 3), np.uint8)
         elif observation == "minatar":
-            self.observation_space = gym.spaces.Box(False, True, (10, 10, 2), np.bool_)
+            self.observation_space = gym.spaces.Box(0, 1, (10, 10, 2), np.bool_)
         else:
             raise ValueError(observation)
         self.action_space = gym.spaces.Discrete(3)

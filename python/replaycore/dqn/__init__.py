@@ -1,14 +1,38 @@
 """Double DQN for replaycore buffers (needs torch: ``pip install replaycore[torch]``).
 
 ``train(env, buffer, config, out_dir=...)`` runs one experiment; ``DQNAgent`` is the learner
-alone, for use in your own loop.
+alone, for use in your own loop. Names load lazily, so ``replaycore.dqn.config`` (and the
+CLI's ``--help``) work without importing torch.
 """
 
-from replaycore.dqn.agent import DQNAgent, UpdateResult
-from replaycore.dqn.config import TrainConfig
-from replaycore.dqn.networks import MLP, MinAtarCNN, NatureCNN, make_network
-from replaycore.dqn.schedule import LinearSchedule
-from replaycore.dqn.trainer import RunResult, train
+from __future__ import annotations
 
-__all__ = ["DQNAgent", "LinearSchedule", "MLP", "MinAtarCNN", "NatureCNN", "RunResult", "TrainConfig",
-           "UpdateResult", "make_network", "train"]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "DQNAgent": "replaycore.dqn.agent",
+    "UpdateResult": "replaycore.dqn.agent",
+    "TrainConfig": "replaycore.dqn.config",
+    "LinearSchedule": "replaycore.dqn.schedule",
+    "MLP": "replaycore.dqn.networks",
+    "MinAtarCNN": "replaycore.dqn.networks",
+    "NatureCNN": "replaycore.dqn.networks",
+    "make_network": "replaycore.dqn.networks",
+    "RunResult": "replaycore.dqn.trainer",
+    "train": "replaycore.dqn.trainer",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'replaycore.dqn' has no attribute {name!r}") from None
+    return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -12,8 +12,6 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-import torch
-
 STATE_FILE = "state.pt"
 BUFFER_FILE = "buffer.npz"
 FORMAT = 1
@@ -41,12 +39,16 @@ def pickle_env(env: Any) -> bytes | None:
 def save_state(run_dir: Path, state: dict[str, Any]) -> None:
     directory = checkpoint_dir(run_dir)
     directory.mkdir(parents=True, exist_ok=True)
+    import torch
+
     tmp = directory / (STATE_FILE + ".tmp")
     torch.save({"format": FORMAT, **state}, tmp)
     tmp.replace(directory / STATE_FILE)
 
 
 def load_state(run_dir: Path) -> dict[str, Any]:
+    import torch
+
     state = torch.load(checkpoint_dir(run_dir) / STATE_FILE, map_location="cpu", weights_only=False)
     if state.get("format") != FORMAT:
         raise ValueError(f"checkpoint format: expected {FORMAT}, got {state.get('format')!r}")

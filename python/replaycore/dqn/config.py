@@ -40,6 +40,9 @@ class TrainConfig:
     buffer_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     network: str = "auto"
     hidden_size: int = 256  # width of the MLP's hidden layers (network "mlp")
+    # Network input = observation * input_scale; None: 1/255 for uint8 spaces with high 255,
+    # 1/high for other uint8 spaces, 1 otherwise.
+    input_scale: float | None = None
     eval_every: int = 10_000
     eval_episodes: int = 10
     eval_epsilon: float = 0.01

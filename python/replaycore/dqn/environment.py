@@ -34,7 +34,9 @@ def env_factory(name: str, config: TrainConfig) -> EnvFactory:
         from replaycore.envs import make_env  # gymnasium is imported only here
 
         if family == "minigrid":
-            return make_env(name, seed=seed, observation=config.observation, fixed_layout=config.fixed_layout)
+            # The U-maze has a single layout already; make_env takes fixed_layout for MiniGrid only.
+            fixed = config.fixed_layout and name != "umaze"
+            return make_env(name, seed=seed, observation=config.observation, fixed_layout=fixed)
         return make_env(name, seed=seed, sticky_actions=config.sticky_actions)
 
     return make

@@ -15,14 +15,14 @@ class EvalResult(NamedTuple):
 
 
 def evaluate(agent: DQNAgent, env: Any, *, episodes: int, epsilon: float, seed: int, obs_dtype: np.dtype) -> EvalResult:
-    """Runs ``episodes`` episodes on ``env``. The first reset uses ``seed`` and the exploration
-    RNG is seeded with it too, so an evaluation depends only on the network and ``seed``
-    (never on earlier evaluations); later episodes continue the env's own RNG."""
+    """Runs ``episodes`` episodes on ``env``, a fresh env already seeded (``make_env(seed=...)``
+    seeds its first reset), with an exploration RNG seeded by ``seed``: an evaluation then
+    depends only on the network and the seeds, never on earlier evaluations."""
     rng = np.random.default_rng(seed)
     returns = np.zeros(episodes, dtype=np.float64)
     lengths = np.zeros(episodes, dtype=np.int64)
     for episode in range(episodes):
-        obs, _ = env.reset(seed=seed if episode == 0 else None)
+        obs, _ = env.reset()
         done = False
         while not done:
             action = agent.act(np.asarray(obs, dtype=obs_dtype), epsilon, rng)

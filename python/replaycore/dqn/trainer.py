@@ -139,13 +139,12 @@ class _TrainingLoop:
                  device: torch.device, tensorboard: bool) -> None:
         self.factory, self.buffer_name, self.config, self.out, self.seed = factory, buffer_name, config, out, seed
         self.env = factory(derived_seed(seed, _ENV))
-        self.eval_env: Any = None
         space = self.env.observation_space
         self.obs_shape = tuple(int(d) for d in space.shape)
         self.obs_dtype = storage_dtype(space)
         n_actions = int(self.env.action_space.n)
         torch.manual_seed(derived_seed(seed, _TORCH))
-        network = make_network(config.network, self.obs_shape, n_actions, input_scale=input_scale(space),
+        network = make_network(config.network, self.obs_shape, n_actions, input_scale=config.input_scale or input_scale(space),
                                hidden_size=config.hidden_size)
         self.network_kind = choose_network(self.obs_shape) if config.network == "auto" else config.network
         self.agent = DQNAgent(network, n_actions, lr=config.lr, gamma=config.gamma, optimizer=config.optimizer,
@@ -197,7 +196,7 @@ class _TrainingLoop:
         for name in ("metrics.csv", "episodes.csv"):
             (self.out / name).unlink(missing_ok=True)
         shutil.rmtree(self.out / "replay_counts", ignore_errors=True)
-        obs, _ = self.env.reset(seed=derived_seed(self.seed, _ENV))
+        obs, _ = self.env.reset()  # the factory seeded the env: its first reset uses that seed
         self.obs = np.asarray(obs, dtype=self.obs_dtype)
         self._open_logs()
 
@@ -217,7 +216,9 @@ class _TrainingLoop:
             self.env = pickle.loads(state["env"])
             self.obs = state["obs"]
         else:
-            obs, _ = self.env.reset(seed=derived_seed(self.seed, _ENV, self.step))
+            self.env.close()
+            self.env = self.factory(derived_seed(self.seed, _ENV, self.step))
+            obs, _ = self.env.reset()
             self.obs, self.episode_return, self.episode_length = np.asarray(obs, dtype=self.obs_dtype), 0.0, 0
         buffer_path = checkpoint.checkpoint_dir(self.out) / checkpoint.BUFFER_FILE
         if state["buffer_saved"]:
@@ -238,9 +239,7 @@ class _TrainingLoop:
                 log.close()
         if self.writer is not None:
             self.writer.close()
-        for env in (self.env, self.eval_env):
-            if env is not None:
-                env.close()
+        self.env.close()
 
     # -- the loop -------------------------------------------------------------------------
     def run(self, *, progress: bool, stop_at_step: int | None) -> RunResult:
@@ -316,11 +315,14 @@ class _TrainingLoop:
 
     def _evaluate(self) -> None:
         config = self.config
-        if self.eval_env is None:
-            self.eval_env = self.factory(derived_seed(self.seed, _EVAL))
         self.eval_count += 1
-        result = evaluate(self.agent, self.eval_env, episodes=config.eval_episodes, epsilon=config.eval_epsilon,
-                          seed=derived_seed(self.seed, _EVAL, self.eval_count), obs_dtype=self.obs_dtype)
+        eval_seed = derived_seed(self.seed, _EVAL, self.eval_count)
+        eval_env = self.factory(eval_seed)  # a fresh env per evaluation: no state carried between them
+        try:
+            result = evaluate(self.agent, eval_env, episodes=config.eval_episodes, epsilon=config.eval_epsilon,
+                              seed=eval_seed, obs_dtype=self.obs_dtype)
+        finally:
+            eval_env.close()
         returns = result.returns
         self.last_eval_return = float(returns.mean())
         row = {

@@ -1,0 +1,199 @@
+"""``replaycore train``, ``replaycore sweep`` and ``replaycore plot``.
+
+train   one DQN run of (env, buffer, seed) under a protocol, written to --out
+sweep   every (env, buffer, seed) combination, resumable, on local processes or Ray
+plot    learning curves (mean with min-max band over seeds) and a summary table of a sweep
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+BUFFER_NAMES = ("uer", "per", "ter", "usr", "usar")
+
+
+def _csv_list(text: str) -> list[str]:
+    items = [item.strip() for item in text.split(",") if item.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list, got {text!r}")
+    return items
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _seeds(text: str) -> list[int]:
+    """``3`` means seeds 0, 1, 2; ``0,5,7`` lists them."""
+    if "," not in text:
+        return list(range(_positive_int(text)))
+    try:
+        return [int(s) for s in _csv_list(text)]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a count or a comma-separated list of seeds, got {text!r}") from None
+
+
+def _add_run_options(parser: argparse.ArgumentParser) -> None:
+    from replaycore.experiments.protocols import PROTOCOLS
+
+    parser.add_argument("--protocol", default="cpu", choices=sorted(PROTOCOLS),
+                        help="named settings (default: cpu); see docs/experiments.md")
+    parser.add_argument("--steps", type=_positive_int, default=None, help="override the protocol's total steps")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one TrainConfig field (JSON value), e.g. --set lr=1e-3; repeatable")
+    parser.add_argument("--device", default="cpu", help="cpu, cuda, cuda:N or auto (default: cpu)")
+    parser.add_argument("--threads", type=_positive_int, default=1, help="torch threads per run (default: 1)")
+    parser.add_argument("--out", required=True, type=Path, help="output directory")
+
+
+def register(subparsers) -> None:
+    """Adds ``train``, ``sweep`` and (unless another module did) ``plot``."""
+    train = subparsers.add_parser("train", help="train DQN with one buffer on one environment",
+                                  description="Trains Double DQN with a replaycore buffer. Writes config.json, "
+                                  "metrics.csv (step,eval_return,...), episodes.csv, speed.json and checkpoints "
+                                  "to --out; running it again on the same --out resumes or skips.")
+    train.add_argument("--env", required=True, help="environment name (replaycore.envs.ENV_NAMES)")
+    train.add_argument("--buffer", required=True, choices=BUFFER_NAMES, help="replay buffer")
+    train.add_argument("--seed", type=int, default=0, help="seed of every random source (default: 0)")
+    _add_run_options(train)
+    train.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
+    train.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    train.add_argument("--fresh", action="store_true", help="ignore a checkpoint in --out and start again")
+    train.set_defaults(run=run_train)
+
+    sweep = subparsers.add_parser("sweep", help="run every (env, buffer, seed) combination, resumably",
+                                  description="Runs every combination into OUT/<env>/<buffer>/seed_<S>. Finished "
+                                  "runs are skipped and interrupted ones resume from their checkpoint.")
+    sweep.add_argument("--envs", required=True, type=_csv_list, help="comma-separated environment names")
+    sweep.add_argument("--buffers", type=_csv_list, default=list(BUFFER_NAMES),
+                       help="comma-separated buffers (default: uer,per,ter,usr,usar)")
+    sweep.add_argument("--seeds", type=_seeds, default=[0, 1, 2], help="a count (3: seeds 0,1,2) or a list (default: 3)")
+    _add_run_options(sweep)
+    sweep.add_argument("--backend", choices=("local", "ray"), default="local",
+                       help="local processes (default) or a Ray cluster")
+    sweep.add_argument("--workers", type=_positive_int, default=1,
+                       help="runs at a time (local: processes; ray: tasks in flight) (default: 1)")
+    sweep.add_argument("--ray-address", default=None, help="Ray cluster address (default: RAY_ADDRESS or a local one)")
+    sweep.add_argument("--dry-run", action="store_true", help="list the runs and their state, run nothing")
+    sweep.set_defaults(run=run_sweep)
+
+    if "plot" not in subparsers.choices:
+        plot = subparsers.add_parser("plot", help="learning curves and a summary table of a sweep",
+                                     description="Reads every run under DIR and writes curves.png (mean with "
+                                     "min-max band over seeds, one panel per environment), summary.csv and "
+                                     "summary.md into DIR (or --out).")
+        plot.add_argument("dir", type=Path, help="a sweep's output directory")
+        plot.add_argument("--out", type=Path, default=None, help="where to write the figure and tables (default: DIR)")
+        plot.add_argument("--threshold", type=float, default=None,
+                          help="return level for 'first step >= threshold' (default: halfway between the lowest "
+                          "and highest mean return of each environment)")
+        plot.add_argument("--format", default="png", help="figure format (default: png)")
+        plot.set_defaults(run=run_plot)
+
+
+def _check_buffers(names: list[str]) -> None:
+    unknown = [n for n in names if n not in BUFFER_NAMES]
+    if unknown:
+        raise SystemExit(f"unknown buffer(s) {unknown}; expected some of {', '.join(BUFFER_NAMES)}")
+
+
+def run_train(args: argparse.Namespace) -> int:
+    import shutil
+
+    import torch
+
+    from replaycore.dqn.trainer import train
+    from replaycore.experiments.protocols import config_for
+
+    torch.set_num_threads(args.threads)
+    config = config_for(args.protocol, args.env).with_overrides(args.overrides)
+    if args.steps is not None:
+        config = config.replace(total_steps=args.steps)
+    if args.fresh and args.out.exists():
+        for name in ("checkpoint", "done.json", "config.json"):
+            path = args.out / name
+            shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
+    result = train(args.env, args.buffer, config, out_dir=args.out, seed=args.seed, device=args.device,
+                   progress=not args.no_progress, tensorboard=args.tensorboard, resume=not args.fresh,
+                   extra_config={"protocol": args.protocol})
+    print(json.dumps({"out_dir": str(result.out_dir), "steps": result.steps,
+                      "final_eval_return": result.final_eval_return,
+                      "steps_per_second": round(result.steps_per_second, 1),
+                      "buffer_share": round(result.buffer_share, 4)}))
+    return 0
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    from replaycore.experiments.grid import plan
+    from replaycore.experiments.protocols import config_for
+
+    _check_buffers(args.buffers)
+    for env in args.envs:
+        config_for(args.protocol, env)  # unknown env / family without this protocol: fail before any run
+    specs = plan(args.out, args.envs, args.buffers, args.seeds, protocol=args.protocol, steps=args.steps,
+                 overrides=args.overrides, device=args.device, threads=args.threads)
+    states = {spec: spec.status() for spec in specs}
+    todo = [spec for spec in specs if states[spec] != "done"]
+    counts = {s: list(states.values()).count(s) for s in ("done", "interrupted", "new")}
+    print(f"sweep: {len(specs)} runs ({counts['done']} done, {counts['interrupted']} to resume, "
+          f"{counts['new']} new) -> {args.out}", file=sys.stderr)
+    if args.dry_run:
+        for spec in specs:
+            print(f"{states[spec]:12s} {spec.out_dir}")
+        return 0
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    def report(result: dict) -> None:
+        if result["ok"]:
+            print(f"done   {result['out_dir']}: final eval return {result['final_eval_return']}, "
+                  f"{result['steps_per_second']:.0f} steps/s", file=sys.stderr)
+        else:
+            print(f"FAILED {result['out_dir']}: {result['error']}", file=sys.stderr)
+
+    if args.backend == "ray":
+        from replaycore.experiments.ray_backend import run_ray
+
+        try:
+            results = run_ray(todo, address=args.ray_address, workers=args.workers, on_result=report)
+        except ImportError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+    else:
+        from replaycore.experiments.local_backend import run_local
+
+        results = run_local(todo, workers=args.workers, on_result=report)
+    failed = [r for r in results if not r["ok"]]
+    for result in failed:
+        print(result["traceback"], file=sys.stderr)
+    print(f"sweep: {len(results) - len(failed)} runs finished, {len(failed)} failed", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def run_plot(args: argparse.Namespace) -> int:
+    from replaycore.experiments.plots import plot_bands
+    from replaycore.experiments.results import load_curves, seed_bands
+    from replaycore.experiments.summary import summarize, to_markdown, write_csv
+
+    bands = seed_bands(load_curves(args.dir))
+    if not bands:
+        print(f"error: no run with metrics.csv under {args.dir}", file=sys.stderr)
+        return 1
+    out = args.out or args.dir
+    out.mkdir(parents=True, exist_ok=True)
+    figure = plot_bands(bands, out / f"curves.{args.format}")
+    rows = summarize(bands, args.threshold)
+    write_csv(rows, out / "summary.csv")
+    table = to_markdown(rows)
+    (out / "summary.md").write_text(table + "\n")
+    print(table)
+    print(f"wrote {figure}, {out / 'summary.csv'}, {out / 'summary.md'}", file=sys.stderr)
+    return 0

@@ -1,0 +1,152 @@
+"""Named training protocols: one TrainConfig per environment family ("minigrid", "minatar").
+
+Every protocol name works for both families, so ``--protocol cpu`` means "the CPU-scale
+setting" for MiniGrid and for MinAtar alike. The reasoning behind each number is written next
+to it; docs/experiments.md has the measured cost of the ``cpu`` runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from replaycore.dqn.config import TrainConfig
+from replaycore.dqn.environment import env_family
+
+# TER's released script mixes half of each batch from PER (thesis: 0.1-0.2 reported best).
+_TER_OPTIONS = {"ter": {"mix_ratio": 0.5}}
+
+# -- MiniGrid ---------------------------------------------------------------------------------
+# The TER code's DQN settings (DESIGN.md): the thesis's Figures 5.1-5.3.
+MINIGRID_PAPER = TrainConfig(
+    total_steps=3_000_000,
+    buffer_size=1_000_000,
+    learning_starts=50_000,
+    batch_size=64,
+    train_every=4,
+    target_every=1_000,
+    gamma=0.99,
+    lr=3e-4,
+    optimizer="adam",
+    eps_start=1.0,
+    eps_end=0.01,
+    eps_decay_steps=1_000_000,
+    buffer_options=_TER_OPTIONS,
+    network="nature",
+    eval_every=100_000,
+    eval_episodes=100,
+    eval_epsilon=0.01,
+    observation="image",
+    # A snapshot of 1M 40x40x3 images (twice: obs and next_obs) is too large to write every
+    # checkpoint, so a resumed paper run restarts with an empty buffer (documented).
+    checkpoint_every=250_000,
+    checkpoint_buffer=False,
+)
+
+# CPU scale: every length divided by 10 (3M -> 300k steps, buffer 1M -> 100k, learning
+# starts 50k -> 5k, epsilon decay 1M -> 100k, so exploration still ends at a third of the
+# run), evaluation every 10k steps with 10 episodes (30 points per curve, ~1/10 of the
+# evaluation cost). The learner keeps the TER code's batch 64, update every 4, target every
+# 1000, Adam 3e-4 and gamma 0.99. The observation is the compact symbolic grid (9x9x3 codes,
+# scaled by 1/10) and the network a 2x256 MLP: rendering the 40x40 image costs ~4x the env
+# step on CPU and the Nature CNN ~10x the MLP's update. Measured: ~1000 steps/s on one core
+# (docs/experiments.md), so a run takes ~5-6 minutes, under the 10-minute target with margin
+# for a shared machine.
+MINIGRID_CPU = MINIGRID_PAPER.replace(
+    total_steps=300_000,
+    buffer_size=100_000,
+    learning_starts=5_000,
+    eps_decay_steps=100_000,
+    eval_every=10_000,
+    eval_episodes=10,
+    network="mlp",
+    hidden_size=256,
+    input_scale=0.1,  # symbolic codes are small integers (object <= 10, colour <= 5, state <= 2)
+    observation="symbolic",
+    checkpoint_every=50_000,
+    checkpoint_buffer=True,  # 100k symbolic transitions compress to a few MB
+)
+
+# The CPU protocol on one fixed layout per run (minigrid's ReseedWrapper): a far smaller state
+# space that a CPU-scale DQN can learn. Not the thesis's setting (that one draws a new layout
+# every episode); use it to see the buffers differ at CPU scale.
+MINIGRID_CPU_FIXED = MINIGRID_CPU.replace(fixed_layout=True)
+
+# -- MinAtar ----------------------------------------------------------------------------------
+# The MinAtar reference DQN (Young & Tian 2019): conv 16 3x3 -> fc 128, batch 32, buffer 100k,
+# learning starts 5k, one update per frame, target copied every 1000 updates (= frames),
+# RMSprop lr 2.5e-4 (squared-gradient momentum 0.95, min squared gradient 0.01, centred, as
+# in its code), epsilon 1 -> 0.1 over 100k frames, 5M frames, sticky actions 0.1. Here with
+# Double DQN and Huber loss, like every run of this package.
+MINATAR_PAPER = TrainConfig(
+    total_steps=5_000_000,
+    buffer_size=100_000,
+    learning_starts=5_000,
+    batch_size=32,
+    train_every=1,
+    target_every=1_000,
+    gamma=0.99,
+    lr=2.5e-4,
+    optimizer="rmsprop",
+    optimizer_options={"alpha": 0.95, "eps": 0.01, "centered": True},
+    eps_start=1.0,
+    eps_end=0.1,
+    eps_decay_steps=100_000,
+    buffer_options=_TER_OPTIONS,
+    network="minatar",
+    eval_every=100_000,
+    eval_episodes=10,
+    eval_epsilon=0.01,
+    sticky_actions=0.1,
+    checkpoint_every=250_000,
+    checkpoint_buffer=True,  # 100k 10x10xC uint8 grids: small
+)
+
+# CPU scale: 5M -> 250k frames, the reference's buffer, start and exploration schedule
+# unchanged (they already fit), one update every 4 frames with batch 32 so a run stays near
+# the MiniGrid cpu run's cost, evaluation every 10k frames with 10 episodes.
+MINATAR_CPU = MINATAR_PAPER.replace(
+    total_steps=250_000,
+    train_every=4,
+    eval_every=10_000,
+    checkpoint_every=50_000,
+)
+
+
+@dataclass(frozen=True)
+class Protocol:
+    name: str
+    summary: str
+    configs: dict[str, TrainConfig]  # family -> config
+
+    def config_for(self, env: str) -> TrainConfig:
+        family = env_family(env)
+        try:
+            return self.configs[family]
+        except KeyError:
+            raise ValueError(f"protocol {self.name!r} has no {family} setting (for env {env!r}); "
+                             f"it covers {', '.join(self.configs)}") from None
+
+
+PROTOCOLS: dict[str, Protocol] = {
+    protocol.name: protocol
+    for protocol in (
+        Protocol("paper", "the thesis's settings: TER code DQN for MiniGrid, MinAtar reference DQN",
+                 {"minigrid": MINIGRID_PAPER, "minatar": MINATAR_PAPER}),
+        Protocol("cpu", "one run in at most ~10 minutes on one CPU core",
+                 {"minigrid": MINIGRID_CPU, "minatar": MINATAR_CPU}),
+        Protocol("cpu-fixed", "cpu, on one fixed MiniGrid layout per run (not the thesis's setting)",
+                 {"minigrid": MINIGRID_CPU_FIXED}),
+    )
+}
+
+
+def get_protocol(name: str) -> Protocol:
+    try:
+        return PROTOCOLS[name]
+    except KeyError:
+        raise ValueError(f"unknown protocol {name!r}; expected one of {', '.join(PROTOCOLS)}") from None
+
+
+def config_for(protocol: str, env: str) -> TrainConfig:
+    """The TrainConfig of ``protocol`` for the family of ``env``."""
+    return get_protocol(protocol).config_for(env)

@@ -1,0 +1,132 @@
+"""DQNAgent, networks, schedules and TrainConfig."""
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+import replaycore as rc
+from replaycore.batch import Batch
+from replaycore.dqn import DQNAgent, LinearSchedule, TrainConfig
+from replaycore.dqn.networks import MLP, MinAtarCNN, NatureCNN, choose_network, make_network
+
+
+class TableQ(torch.nn.Module):
+    """Q(s, .) = table[s]; observations are the state index as a (1,) array."""
+
+    def __init__(self, table):
+        super().__init__()
+        self.table = torch.nn.Parameter(torch.tensor(table, dtype=torch.float32))
+
+    def forward(self, obs):
+        return self.table[obs.view(-1).long()]
+
+
+def make_batch(obs, action, reward, next_obs, terminated, weight=None):
+    n = len(action)
+    return Batch(np.asarray(obs, np.uint8).reshape(n, 1), np.asarray(action, np.int64), np.asarray(reward, np.float32),
+                 np.asarray(next_obs, np.uint8).reshape(n, 1), np.asarray(terminated, bool),
+                 np.ones(n, np.float32) if weight is None else np.asarray(weight, np.float32), np.arange(n))
+
+
+def test_networks_output_one_q_value_per_action():
+    assert NatureCNN((40, 40, 3), 3)(torch.zeros(2, 40, 40, 3, dtype=torch.uint8)).shape == (2, 3)
+    assert MinAtarCNN((10, 10, 4), 6)(torch.zeros(5, 10, 10, 4, dtype=torch.bool)).shape == (5, 6)
+    assert MLP((9, 9, 3), 3, hidden_size=8)(torch.zeros(4, 9, 9, 3, dtype=torch.uint8)).shape == (4, 3)
+    assert choose_network((40, 40, 3)) == "nature"
+    assert choose_network((10, 10, 7)) == "minatar"
+    assert choose_network((6,)) == "mlp"
+    with pytest.raises(ValueError, match="network"):
+        make_network("resnet", (6,), 3, input_scale=1.0)
+
+
+def test_input_scale_is_applied():
+    net = MLP((2,), 1, input_scale=0.5, hidden_size=4)
+    same = MLP((2,), 1, input_scale=1.0, hidden_size=4)
+    same.load_state_dict(net.state_dict())
+    x = torch.tensor([[4, 2]], dtype=torch.uint8)
+    assert torch.allclose(net(x), same(x.float() * 0.5))
+
+
+def test_double_dqn_target_uses_online_argmax_and_target_value():
+    # Online prefers action 1 in state 1, target values action 1 at 5 (and action 0 at 100).
+    agent = DQNAgent(TableQ([[0.0, 0.0], [1.0, 2.0]]), 2, lr=1e-3, gamma=0.5)
+    agent.target.table.data = torch.tensor([[0.0, 0.0], [100.0, 5.0]])
+    batch = make_batch([0, 0], [0, 1], [1.0, 1.0], [1, 1], [False, True])
+    _, td = agent.loss(batch)
+    # y0 = 1 + 0.5 * Q_target(1, argmax_a Q_online(1, a) = 1) = 3.5; y1 = 1 (terminated).
+    assert td.tolist() == pytest.approx([0.0 - 3.5, 0.0 - 1.0])
+
+
+def test_importance_weights_scale_each_sample_loss():
+    agent = DQNAgent(TableQ([[0.0, 0.0], [0.0, 0.0]]), 2, lr=1e-3, gamma=0.0)
+    # Rewards 0.5 and 3: Huber gives 0.125 and 2.5.
+    unweighted, _ = agent.loss(make_batch([0, 1], [0, 0], [0.5, 3.0], [0, 0], [True, True]))
+    weighted, _ = agent.loss(make_batch([0, 1], [0, 0], [0.5, 3.0], [0, 0], [True, True], weight=[1.0, 0.1]))
+    assert unweighted.item() == pytest.approx((0.125 + 2.5) / 2)
+    assert weighted.item() == pytest.approx((0.125 + 0.25) / 2)
+
+
+def test_update_reduces_loss_and_returns_td_errors_for_priorities():
+    torch.manual_seed(0)
+    buffer = rc.make_buffer("per", capacity=64, obs_shape=(4,), seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(64):
+        obs = rng.integers(0, 2, 4).astype(np.uint8)
+        buffer.add(obs, int(rng.integers(2)), float(rng.normal()), obs, True)
+    agent = DQNAgent(MLP((4,), 2, hidden_size=16), 2, lr=1e-2, gamma=0.9)
+    batch = buffer.sample(32)
+    first = agent.update(batch)
+    assert first.td_error.shape == (32,) and first.td_error.dtype == np.float64
+    buffer.update_priorities(batch.index, first.td_error)
+    np.testing.assert_allclose(buffer.priorities(batch.index), np.abs(first.td_error) + buffer.eps, rtol=1e-9)
+    for _ in range(200):
+        last = agent.update(batch)
+    assert last.loss < first.loss / 2  # same observations carry different rewards: not zero
+
+
+def test_sync_target_copies_the_online_network():
+    agent = DQNAgent(MLP((3,), 2, hidden_size=4), 2, lr=0.1, gamma=0.9)
+    batch = make_batch([0, 0], [0, 1], [1.0, 2.0], [0, 0], [False, False])
+    batch = batch._replace(obs=np.ones((2, 3), np.uint8), next_obs=np.ones((2, 3), np.uint8))
+    agent.update(batch)
+    x = torch.ones(1, 3)
+    assert not torch.equal(agent.online(x), agent.target(x))
+    agent.sync_target()
+    assert torch.equal(agent.online(x), agent.target(x))
+
+
+def test_epsilon_greedy_draws_the_same_random_numbers_whatever_the_network():
+    agent = DQNAgent(MLP((3,), 4, hidden_size=4), 4, lr=0.1, gamma=0.9)
+    obs = np.zeros(3, np.uint8)
+    actions = [agent.act(obs, 1.0, np.random.default_rng(7)) for _ in range(3)]
+    assert len(set(actions)) == 1  # same seed, same action
+    rng = np.random.default_rng(1)
+    assert {agent.act(obs, 1.0, rng) for _ in range(200)} == {0, 1, 2, 3}
+    greedy = agent.greedy_action(obs)
+    assert all(agent.act(obs, 0.0, rng) == greedy for _ in range(10))
+
+
+def test_linear_schedule():
+    schedule = LinearSchedule(1.0, 0.1, 100)
+    assert schedule(0) == 1.0
+    assert schedule(50) == pytest.approx(0.55)
+    assert schedule(100) == schedule(10**9) == pytest.approx(0.1)
+    assert LinearSchedule(1.0, 0.5, 0)(0) == 0.5
+
+
+def test_train_config_checks_and_overrides():
+    config = TrainConfig()
+    assert config.with_overrides(["lr=0.001", "optimizer=rmsprop", 'buffer_options={"ter": {"mix_ratio": 0.2}}']) \
+        == config.replace(lr=0.001, optimizer="rmsprop", buffer_options={"ter": {"mix_ratio": 0.2}})
+    with pytest.raises(TypeError, match="unknown TrainConfig field"):
+        config.replace(learning_rate=1.0)
+    with pytest.raises(ValueError, match="key=value"):
+        config.with_overrides(["lr"])
+    with pytest.raises(ValueError, match="batch_size: expected a positive integer, got 0"):
+        TrainConfig(batch_size=0)
+    with pytest.raises(ValueError, match="gamma"):
+        TrainConfig(gamma=1.5)
+    with pytest.raises(ValueError, match="optimizer"):
+        TrainConfig(optimizer="sgd")
+    assert TrainConfig.from_dict(config.to_dict()) == config

@@ -1,0 +1,170 @@
+"""The training loop: outputs, determinism, resume, learning, and short runs on the real envs."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from _toy_envs import chain_factory
+
+from replaycore.dqn import TrainConfig, train
+from replaycore.dqn.metrics import read_csv
+
+BUFFERS = ("uer", "per", "ter", "usr", "usar")
+
+TINY = TrainConfig(total_steps=1500, buffer_size=1000, learning_starts=100, batch_size=16, train_every=2,
+                   target_every=100, eps_decay_steps=800, eval_every=500, eval_episodes=3, lr=1e-3, hidden_size=32,
+                   network="mlp")
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def read(path):
+    return (path / "metrics.csv").read_text(), (path / "episodes.csv").read_text()
+
+
+def test_outputs_of_a_run(tmp_path):
+    # total_steps not a multiple of eval_every: a last evaluation at the end. Nothing evicted.
+    config = TINY.replace(total_steps=1234, buffer_size=2000)
+    result = train(chain_factory(), "per", config, out_dir=tmp_path, seed=3, env_name="chain")
+    rows = read_csv(tmp_path / "metrics.csv")
+    assert [int(r["step"]) for r in rows] == [500, 1000, 1234]
+    assert {"step", "eval_return"} <= set(rows[0])
+    assert result.finished and result.steps == 1234
+    assert result.final_eval_return == float(rows[-1]["eval_return"])
+    info = json.loads((tmp_path / "config.json").read_text())
+    assert info["env"] == "chain" and info["buffer"] == "per" and info["seed"] == 3
+    assert info["config"]["total_steps"] == 1234
+    episodes = read_csv(tmp_path / "episodes.csv")
+    assert int(episodes[-1]["episode"]) == len(episodes) > 10
+    speed = json.loads((tmp_path / "speed.json").read_text())
+    assert speed["timed_steps"] == 1234 and 0.0 < speed["buffer_share"] < 1.0
+    counts = np.load(tmp_path / "replay_counts" / "final.npz")
+    updates = int(rows[-1]["updates"])
+    # No checkpoints: the counters cover every sampled transition of the run.
+    assert counts["transition_counts"].sum() == updates * config.batch_size
+    assert (tmp_path / "done.json").exists() and (tmp_path / "model.pt").exists()
+    assert not (tmp_path / "checkpoint").exists()
+
+
+def test_same_seed_same_run_and_another_seed_another_run(tmp_path):
+    runs = {}
+    for name, seed in (("a", 5), ("b", 5), ("c", 6)):
+        train(chain_factory(), "ter", TINY, out_dir=tmp_path / name, seed=seed)
+        runs[name] = read(tmp_path / name)
+    assert runs["a"] == runs["b"]
+    assert runs["a"][1] != runs["c"][1]
+
+
+@pytest.mark.parametrize("buffer", ["per", "ter", "usar"])
+def test_resume_after_interruption_equals_an_uninterrupted_run(tmp_path, buffer):
+    config = TINY.replace(checkpoint_every=600)
+    train(chain_factory(), buffer, config, out_dir=tmp_path / "whole", seed=1)
+    interrupted = train(chain_factory(), buffer, config, out_dir=tmp_path / "parts", seed=1, stop_at_step=1000)
+    # Stopped after step 1000, past the checkpoint at 600: the rows of 600..1000 are redone.
+    assert not interrupted.finished and interrupted.steps == 1000
+    assert (tmp_path / "parts" / "checkpoint" / "state.pt").exists()
+    resumed = train(chain_factory(), buffer, config, out_dir=tmp_path / "parts", seed=1)
+    assert resumed.finished
+    assert read(tmp_path / "whole") == read(tmp_path / "parts")
+    for name in ("final.npz", "step_0000000600.npz"):
+        whole = np.load(tmp_path / "whole" / "replay_counts" / name)
+        parts = np.load(tmp_path / "parts" / "replay_counts" / name)
+        np.testing.assert_array_equal(whole["transition_counts"], parts["transition_counts"])
+
+
+def test_resume_without_buffer_snapshot_restarts_learning(tmp_path):
+    config = TINY.replace(checkpoint_every=500, checkpoint_buffer=False, learning_starts=200)
+    train(chain_factory(), "uer", config, out_dir=tmp_path, seed=0, stop_at_step=600)
+    assert not (tmp_path / "checkpoint" / "buffer.npz").exists()
+    result = train(chain_factory(), "uer", config, out_dir=tmp_path, seed=0)
+    rows = read_csv(tmp_path / "metrics.csv")
+    assert result.finished and [int(r["step"]) for r in rows] == [500, 1000, 1500]
+    # Updates every 2 steps from step 200 to 500, then none until 500 + 200 = 700, then to 1500.
+    assert int(rows[-1]["updates"]) == (500 - 200) // 2 + 1 + (1500 - 700) // 2 + 1
+
+
+def test_finished_run_is_skipped_and_other_config_refused(tmp_path):
+    first = train(chain_factory(), "usr", TINY, out_dir=tmp_path, seed=0)
+    before = read(tmp_path)
+    again = train(chain_factory(), "usr", TINY, out_dir=tmp_path, seed=0)
+    assert again.final_eval_return == first.final_eval_return and read(tmp_path) == before
+    (tmp_path / "done.json").unlink()
+    with pytest.raises(ValueError, match="describes another run"):
+        train(chain_factory(), "usr", TINY.replace(lr=0.1), out_dir=tmp_path, seed=0)
+
+
+def test_usr_learns_a_short_chain(tmp_path):
+    # 8 states, deterministic: the optimal return is 1 - 0.01 * 6 = 0.94 (7 steps right).
+    config = TINY.replace(total_steps=3000, eps_decay_steps=1500, eval_every=1000, eval_episodes=5, eval_epsilon=0.0)
+    result = train(chain_factory(8, noisy=False), "usr", config, out_dir=tmp_path, seed=0)
+    assert result.final_eval_return == pytest.approx(0.94)
+    rows = read_csv(tmp_path / "metrics.csv")
+    assert float(rows[-1]["eval_length_mean"]) == 7.0
+
+
+@pytest.mark.parametrize("observation", ["image", "minatar"])
+def test_conv_networks_train_on_image_and_grid_observations(tmp_path, observation):
+    config = TINY.replace(total_steps=400, learning_starts=100, eval_every=400, eval_episodes=1, network="auto")
+    train(chain_factory(observation=observation), "usr", config, out_dir=tmp_path, seed=0)
+    speed = json.loads((tmp_path / "speed.json").read_text())
+    assert speed["network"] == ("nature" if observation == "image" else "minatar")
+
+
+# -- the real environments -------------------------------------------------------------------
+SHORT = dict(total_steps=2000, buffer_size=2000, learning_starts=500, batch_size=32, eval_every=1000, eval_episodes=1,
+             eps_decay_steps=1000)
+
+
+@pytest.mark.parametrize("buffer", BUFFERS)
+def test_short_run_on_minigrid(tmp_path, buffer):
+    from replaycore.experiments.protocols import config_for
+
+    config = config_for("cpu", "simple-crossing").replace(**SHORT, checkpoint_every=1000)
+    result = train("simple-crossing", buffer, config, out_dir=tmp_path, seed=0)
+    rows = read_csv(tmp_path / "metrics.csv")
+    assert result.finished and [int(r["step"]) for r in rows] == [1000, 2000]
+    assert -324.0 <= result.final_eval_return <= 324.0
+    assert int(rows[-1]["updates"]) == (2000 - 500) // 4 + 1
+
+
+@pytest.mark.parametrize("buffer", BUFFERS)
+def test_short_run_on_minatar(tmp_path, buffer):
+    from replaycore.experiments.protocols import config_for
+
+    config = config_for("cpu", "breakout").replace(**SHORT)
+    result = train("breakout", buffer, config, out_dir=tmp_path, seed=0)
+    assert result.finished and result.final_eval_return >= 0.0
+    assert json.loads((tmp_path / "speed.json").read_text())["network"] == "minatar"
+
+
+def test_short_run_on_minigrid_images_with_the_nature_cnn(tmp_path):
+    from replaycore.experiments.protocols import config_for
+
+    config = config_for("paper", "lava-easy").replace(total_steps=300, buffer_size=300, learning_starts=100,
+                                                       eval_every=300, eval_episodes=1, checkpoint_every=None)
+    result = train("lava-easy", "ter", config, out_dir=tmp_path, seed=0)
+    assert result.finished
+    assert json.loads((tmp_path / "speed.json").read_text())["network"] == "nature"
+
+
+def test_tensorboard_logging(tmp_path):
+    pytest.importorskip("tensorboard")
+    train(chain_factory(), "uer", TINY.replace(total_steps=500), out_dir=tmp_path, seed=0, tensorboard=True)
+    assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
+
+
+def test_importing_replaycore_does_not_import_torch():
+    code = "import sys, replaycore, replaycore.experiments.cli; import replaycore.dqn.config; print('torch' in sys.modules)"
+    output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert output.strip() == "False"
