@@ -1,0 +1,45 @@
+"""The named protocols hold the numbers they claim."""
+
+import pytest
+
+from replaycore.experiments.protocols import PROTOCOLS, config_for, get_protocol
+
+
+def test_paper_minigrid_is_the_ter_code_setting():
+    c = config_for("paper", "lava-hard")
+    assert (c.total_steps, c.buffer_size, c.learning_starts) == (3_000_000, 1_000_000, 50_000)
+    assert (c.eps_start, c.eps_end, c.eps_decay_steps) == (1.0, 0.01, 1_000_000)
+    assert (c.batch_size, c.train_every, c.target_every, c.lr, c.gamma) == (64, 4, 1000, 3e-4, 0.99)
+    assert (c.optimizer, c.network, c.observation) == ("adam", "nature", "image")
+    assert (c.eval_every, c.eval_episodes, c.eval_epsilon) == (100_000, 100, 0.01)
+    assert c.buffer_options["ter"]["mix_ratio"] == 0.5 and not c.fixed_layout
+
+
+def test_paper_minatar_is_the_reference_dqn():
+    c = config_for("paper", "seaquest")
+    assert (c.total_steps, c.buffer_size, c.learning_starts, c.batch_size) == (5_000_000, 100_000, 5_000, 32)
+    assert (c.train_every, c.target_every, c.optimizer, c.lr) == (1, 1000, "rmsprop", 2.5e-4)
+    assert (c.eps_end, c.eps_decay_steps, c.sticky_actions, c.network) == (0.1, 100_000, 0.1, "minatar")
+
+
+def test_cpu_minigrid_is_the_paper_scaled_by_ten():
+    paper, cpu = config_for("paper", "simple-crossing"), config_for("cpu", "simple-crossing")
+    for name in ("total_steps", "buffer_size", "learning_starts", "eps_decay_steps", "eval_every"):
+        assert getattr(cpu, name) * 10 == getattr(paper, name), name
+    for name in ("batch_size", "train_every", "target_every", "lr", "gamma", "optimizer", "eps_end"):
+        assert getattr(cpu, name) == getattr(paper, name), name
+    assert (cpu.observation, cpu.network) == ("symbolic", "mlp")
+    assert config_for("cpu-fixed", "lava-easy") == cpu.replace(fixed_layout=True)
+
+
+def test_every_protocol_covers_minigrid_and_cpu_and_paper_cover_minatar():
+    for protocol in PROTOCOLS.values():
+        assert protocol.config_for("lava-easy").total_steps > 0
+    for name in ("paper", "cpu"):
+        assert config_for(name, "breakout").network == "minatar"
+    with pytest.raises(ValueError, match="no minatar setting"):
+        config_for("cpu-fixed", "breakout")
+    with pytest.raises(ValueError, match="unknown protocol 'fast'"):
+        get_protocol("fast")
+    with pytest.raises(ValueError, match="unknown environment 'pong'"):
+        config_for("cpu", "pong")
