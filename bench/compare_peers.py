@@ -1,0 +1,400 @@
+"""Side-by-side timing of replaycore and every installed peer on the same data (issue 6).
+
+    python bench/compare_peers.py [--rounds 9] [--json docs/performance.json]
+                                  [--scaling] [--memory] [--threads]
+
+Every library gets the same reference workload (workload.py): a buffer of capacity 100,000
+filled to capacity from one transition stream, then steady-state adds (each one evicts) and
+samples of 32. Timing: each round times every case once, in a shuffled order, as the median
+per-call time of several short blocks of calls; a ratio is computed inside each round from
+that round's times, and the table reports the median ratio over rounds and its spread
+(min-max). Absolute times drift on a shared machine; the ratios are what the targets bound.
+
+--scaling  the index-only cases (16-byte observations): sample time at capacity 10^7 / 10^5.
+--memory   peak RSS of a full 1,000,000-transition buffer (one subprocess per layout).
+--threads  a second Python thread adding while the main thread samples (GIL release check).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import platform
+import random
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from importlib import metadata
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from peers import PEERS, Replaycore  # noqa: E402
+from workload import BATCH, CAPACITY, INDEX_OBS_SHAPE, OBS_SHAPE, Stream, fill, make_frames  # noqa: E402
+
+KINDS = ("uer", "per", "usr", "usar", "ter")
+
+# name: (numerator case, denominator case or "fastest peer <op>", bound, what it checks)
+TARGETS = [
+    ("add.uer / fastest peer add", "add.replaycore.uer", "peer:add", 0.5),
+    ("add.usr / fastest peer add", "add.replaycore.usr", "peer:add", 0.75),
+    ("add.usar / fastest peer add", "add.replaycore.usar", "peer:add", 0.75),
+    ("add.ter / fastest peer add", "add.replaycore.ter", "peer:add", 0.75),
+    *[(f"add_batch8.{k} per transition / add.{k}", f"add_batch8.replaycore.{k}", f"add.replaycore.{k}", 0.25)
+      for k in KINDS],
+    ("sample.uer / fastest peer sample", "sample.replaycore.uer", "peer:sample", 0.2),
+    ("per.sample+update / fastest peer", "per.replaycore.per", "peer:per", 0.2),
+    ("sample.usr / sample.uer", "sample.replaycore.usr", "sample.replaycore.uer", 2.0),
+    ("sample.usar / sample.uer", "sample.replaycore.usar", "sample.replaycore.uer", 2.0),
+    ("sample.ter / sample.uer", "sample.replaycore.ter", "sample.replaycore.uer", 3.0),
+]
+
+
+# -- timing ------------------------------------------------------------------------------
+def call_runner(fn, *args):
+    """run(m) -> seconds for m calls of fn(*args)."""
+
+    def run(m):
+        repeat = itertools.repeat(None, m)
+        t0 = time.perf_counter()
+        for _ in repeat:
+            fn(*args)
+        return time.perf_counter() - t0
+
+    return run
+
+
+def args_runner(fn, arg_list):
+    """run(m) -> seconds for m calls fn(*arg_list[i]), walking through arg_list cyclically."""
+    position = [0]
+
+    def run(m):
+        i = position[0]
+        if i + m > len(arg_list):
+            i = 0
+        block = arg_list[i : i + m]
+        t0 = time.perf_counter()
+        for a in block:
+            fn(*a)
+        elapsed = time.perf_counter() - t0
+        position[0] = i + m
+        return elapsed
+
+    return run
+
+
+def time_case(run, calls_per_block, blocks, per_call_divisor=1):
+    """Median per-call microseconds over `blocks` blocks (after one warm-up block)."""
+    run(calls_per_block)
+    times = [run(calls_per_block) / calls_per_block / per_call_divisor * 1e6 for _ in range(blocks)]
+    return statistics.median(times)
+
+
+def summarise(values):
+    return {"median": statistics.median(values), "min": min(values), "max": max(values), "rounds": values}
+
+
+# -- the main comparison -----------------------------------------------------------------
+def build_cases(args, frames):
+    """(case name, run, divisor, calls per block) for every library and operation."""
+    cases = []
+    add_chunk_len = 4 * args.calls
+
+    def new_stream_chunk(seed):
+        return Stream(frames, seed=seed).chunk(add_chunk_len)
+
+    # replaycore, every buffer
+    for kind in KINDS:
+        rc = Replaycore(kind, CAPACITY)
+        fill(rc.fill, CAPACITY, frames)
+        chunk = new_stream_chunk(2)
+        cases.append((f"add.replaycore.{kind}", args_runner(rc.add, rc.add_args(chunk)), 1, args.calls))
+        batch_args = rc.batch_args(chunk, 8)
+        cases.append((f"add_batch8.replaycore.{kind}", args_runner(rc.add_batch, batch_args), 8, args.calls // 8))
+        cases.append((f"sample.replaycore.{kind}", call_runner(rc.sample), 1, args.calls))
+        if kind == "per":
+            td = np.random.default_rng(0).random(BATCH)
+            cases.append(("per.replaycore.per", call_runner(rc.sample_and_update, td), 1, args.calls))
+        print(f"  built replaycore.{kind}", flush=True)
+
+    available, unavailable = [], {}
+    for name, cls in PEERS.items():
+        if args.peers and name not in args.peers:
+            continue
+        for prioritized in (False, True):
+            if prioritized and name == "sb3":
+                continue  # SB3 has no prioritized buffer
+            try:
+                peer = cls(CAPACITY, prioritized=prioritized) if name != "sb3" else cls(CAPACITY)
+            except ImportError as error:
+                print(f"  {name}: not installed ({error})", flush=True)
+                break
+            except RuntimeError as error:  # e.g. torchrl's C++ segment trees missing for this torch
+                print(f"  {name} {'prioritized' if prioritized else 'uniform'}: unavailable ({error})", flush=True)
+                unavailable[f"{name}{'.per' if prioritized else ''}"] = str(error)
+                continue
+            t0 = time.perf_counter()
+            fill(peer.fill, CAPACITY, frames)
+            print(f"  built {peer.name} (filled in {time.perf_counter() - t0:.1f} s)", flush=True)
+            # Peers are slower: fewer calls per block keeps the run short.
+            calls = max(args.calls // 4, 50)
+            if prioritized:
+                td = np.random.default_rng(0).random(BATCH)
+                cases.append((f"per.{name}", call_runner(peer.sample_and_update, td), 1, calls))
+            else:
+                available.append(name)
+                cases.append((f"add.{name}", args_runner(peer.add, peer.add_args(new_stream_chunk(2))), 1, calls))
+                cases.append((f"sample.{name}", call_runner(peer.sample), 1, calls))
+    return cases, available, unavailable
+
+
+def resolve(ref, times_by_round, round_index):
+    """The time of case `ref` in one round; 'peer:<op>' means the fastest peer (by median)."""
+    if ref.startswith("peer:"):
+        op = ref[5:]
+        peers = [c for c in times_by_round if c.split(".")[0] == op and c.split(".")[1] != "replaycore"]
+        if not peers:
+            return None, None
+        best = min(peers, key=lambda c: statistics.median(times_by_round[c]))
+        return best, times_by_round[best][round_index]
+    return ref, times_by_round[ref][round_index]
+
+
+def compare(args):
+    frames = make_frames()
+    print("building buffers ...", flush=True)
+    cases, available, unavailable = build_cases(args, frames)
+    times = {name: [] for name, *_ in cases}
+    order = random.Random(0)
+    for r in range(args.rounds):
+        shuffled = cases[:]
+        order.shuffle(shuffled)
+        for name, run, divisor, calls in shuffled:
+            times[name].append(time_case(run, max(calls // args.blocks, 1), args.blocks, divisor))
+        print(f"  round {r + 1}/{args.rounds} done", flush=True)
+
+    ratios = {}
+    for label, num, den, bound in TARGETS:
+        if num not in times:
+            continue
+        ref_name, _ = resolve(den, times, 0)
+        if ref_name is None:
+            continue
+        per_round = [times[num][r] / resolve(den, times, r)[1] for r in range(args.rounds)]
+        s = summarise(per_round)
+        ratios[label] = {**s, "target": bound, "met": s["median"] <= bound, "numerator": num, "denominator": ref_name}
+    return {"times_us": {k: summarise(v) for k, v in times.items()}, "ratios": ratios, "peers": available,
+            "unavailable": unavailable}
+
+
+# -- index-only scaling ------------------------------------------------------------------
+def scaling(args):
+    frames = make_frames(INDEX_OBS_SHAPE)
+    buffers = {}
+    for capacity in (100_000, args.scaling_capacity):
+        for kind in ("uer", "per", "usr"):
+            rc = Replaycore(kind, capacity, obs_shape=INDEX_OBS_SHAPE)
+            t0 = time.perf_counter()
+            fill(rc.fill, capacity, frames, chunk=100_000)
+            print(f"  built replaycore.{kind} capacity {capacity:,} in {time.perf_counter() - t0:.1f} s", flush=True)
+            buffers[(kind, capacity)] = rc
+    times = {f"sample.{k}.{c}": [] for (k, c) in buffers}
+    cases = [(f"sample.{k}.{c}", call_runner(rc.sample)) for (k, c), rc in buffers.items()]
+    order = random.Random(1)
+    for _ in range(args.rounds):
+        order.shuffle(cases)
+        for name, run in cases:
+            times[name].append(time_case(run, max(args.calls // args.blocks, 1), args.blocks))
+    ratios = {}
+    big = args.scaling_capacity
+    for kind in ("uer", "per", "usr"):
+        per_round = [times[f"sample.{kind}.{big}"][r] / times[f"sample.{kind}.100000"][r] for r in range(args.rounds)]
+        s = summarise(per_round)
+        ratios[f"scaling.sample.{kind} {big:.0e} / 1e5"] = {**s, "target": 2.0, "met": s["median"] <= 2.0}
+    return {"times_us": {k: summarise(v) for k, v in times.items()}, "ratios": ratios}
+
+
+# -- memory --------------------------------------------------------------------------------
+def rss_child(layout: str, n: int) -> dict:
+    """Runs in a subprocess: builds and fills one buffer of n reference transitions."""
+    import resource
+
+    frames = make_frames()
+
+    def rss_now():
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) * 1024
+        return 0
+
+    if layout.startswith("sb3"):
+        from peers import SB3
+
+        before = rss_now()
+        adapter = SB3(n)
+    else:
+        import replaycore  # noqa: F401
+
+        before = rss_now()
+        kind, _, option = layout.partition("-")
+        adapter = Replaycore(kind, n, **({"track_states": False} if option == "notrack" else {}))
+    fill(adapter.fill, n, frames)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    return {"layout": layout, "rss_before": before, "rss_after": rss_now(), "peak_rss": peak}
+
+
+def memory(args):
+    n = 1_000_000
+    floor = n * int(np.prod(OBS_SHAPE)) + n * (8 + 4 + 1 + 1)  # obs once + action, reward, terminated, truncated
+    out = {"transitions": n, "floor_bytes": floor, "bound_bytes": int(1.15 * floor), "layouts": []}
+    for layout in ("uer-notrack", "uer", "per", "usr", "ter", "sb3"):
+        cmd = [sys.executable, os.path.abspath(__file__), "--rss-child", layout, "--rss-n", str(n)]
+        result = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
+        result["buffer_bytes"] = result["rss_after"] - result["rss_before"]
+        result["peak_minus_before"] = result["peak_rss"] - result["rss_before"]
+        result["ratio_to_floor"] = result["peak_minus_before"] / floor
+        out["layouts"].append(result)
+        print(f"  {layout}: {result['peak_minus_before'] / 1e6:.0f} MB over the interpreter "
+              f"({result['ratio_to_floor']:.3f} x floor), peak RSS {result['peak_rss'] / 1e6:.0f} MB", flush=True)
+    return out
+
+
+# -- threads -------------------------------------------------------------------------------
+def threads(args):
+    """A sampling thread and an adding thread share one buffer. Every transition encodes its
+    own id (action = id, obs bytes = id's bytes, next_obs = id + 1's bytes), so a batch whose
+    rows disagree with their ids would show a torn read."""
+    import replaycore as rc
+
+    shape = (16,)
+    capacity = 50_000
+
+    def frame_of(ids):
+        ids = np.asarray(ids, np.uint64)
+        return np.repeat(ids.view(np.uint8).reshape(-1, 8), 2, axis=0).reshape(-1, 16)
+
+    buffer = rc.make_buffer("uer", capacity=capacity, obs_shape=shape, seed=0, track_states=False)
+    next_id = [0]
+
+    def add_rows(k):
+        ids = np.arange(next_id[0], next_id[0] + k, dtype=np.uint64)
+        buffer.add_batch(frame_of(ids), ids.astype(np.int64), ids.astype(np.float32), frame_of(ids + 1),
+                         np.zeros(k, bool))
+        next_id[0] += k
+
+    add_rows(capacity)
+    stop = threading.Event()
+    added = [0]
+
+    def adder():
+        while not stop.is_set():
+            add_rows(64)
+            added[0] += 64
+
+    def sample_loop(seconds):
+        count, bad = 0, 0
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            b = buffer.sample(256)
+            ok = (np.array_equal(b.action, b.index) and np.array_equal(b.obs, frame_of(b.index))
+                  and np.array_equal(b.next_obs, frame_of(b.index + 1)))
+            bad += not ok
+            count += 1
+        return count, bad
+
+    alone, bad_alone = sample_loop(args.thread_seconds)
+    t = threading.Thread(target=adder)
+    t.start()
+    together, bad_together = sample_loop(args.thread_seconds)
+    stop.set()
+    t.join()
+    return {"batch": 256, "seconds": args.thread_seconds, "samples_alone": alone, "samples_with_adder": together,
+            "rows_added_concurrently": added[0], "torn_batches": bad_alone + bad_together,
+            "total_added": buffer.total_added}
+
+
+# -- report --------------------------------------------------------------------------------
+def machine():
+    model = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            model = next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    versions = {}
+    for package in ("replaycore", "numpy", "stable-baselines3", "cpprb", "tianshou", "torchrl", "torch"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            pass
+    return {"cpu": model, "nproc": os.cpu_count(), "python": platform.python_version(), "versions": versions}
+
+
+def print_table(title, ratios):
+    print(f"\n{title}")
+    print(f"{'ratio':46s} {'median':>8s} {'min':>8s} {'max':>8s} {'target':>7s}  met")
+    for label, r in ratios.items():
+        print(f"{label:46s} {r['median']:8.3f} {r['min']:8.3f} {r['max']:8.3f} {r['target']:7.2f}  "
+              f"{'yes' if r['met'] else 'NO'}" + (f"  (vs {r['denominator']})" if "denominator" in r else ""))
+
+
+def print_times(times):
+    print(f"\n{'case':34s} {'median us':>10s} {'min':>9s} {'max':>9s}")
+    for name, t in sorted(times.items()):
+        print(f"{name:34s} {t['median']:10.2f} {t['min']:9.2f} {t['max']:9.2f}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--rounds", type=int, default=9)
+    parser.add_argument("--calls", type=int, default=2000, help="replaycore calls per case and round")
+    parser.add_argument("--blocks", type=int, default=10, help="timed blocks per case and round")
+    parser.add_argument("--peers", nargs="*", help="only these peers (default: every installed one)")
+    parser.add_argument("--json", default="compare_peers.json", help="where to write the results")
+    parser.add_argument("--no-compare", action="store_true", help="skip the main comparison")
+    parser.add_argument("--scaling", action="store_true")
+    parser.add_argument("--scaling-capacity", type=int, default=10_000_000)
+    parser.add_argument("--memory", action="store_true")
+    parser.add_argument("--threads", action="store_true")
+    parser.add_argument("--thread-seconds", type=float, default=2.0)
+    parser.add_argument("--rss-child", help=argparse.SUPPRESS)
+    parser.add_argument("--rss-n", type=int, default=1_000_000, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+
+    if args.rss_child:
+        print(json.dumps(rss_child(args.rss_child, args.rss_n)))
+        return 0
+
+    result = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(),
+              "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
+              "workload": {"capacity": CAPACITY, "obs_shape": OBS_SHAPE, "batch": BATCH, "rounds": args.rounds}}
+    print(json.dumps(result["machine"]))
+    if not args.no_compare:
+        result["compare"] = compare(args)
+        print_times(result["compare"]["times_us"])
+        print_table("Targets (median ratio over rounds, same-round times)", result["compare"]["ratios"])
+    if args.scaling:
+        print("\nscaling (index only, 16-byte observations) ...", flush=True)
+        result["scaling"] = scaling(args)
+        print_times(result["scaling"]["times_us"])
+        print_table("Scaling", result["scaling"]["ratios"])
+    if args.memory:
+        print("\nmemory (1,000,000 transitions) ...", flush=True)
+        result["memory"] = memory(args)
+    if args.threads:
+        result["threads"] = threads(args)
+        print("\nthreads:", json.dumps(result["threads"]))
+    with open(args.json, "w") as out:
+        json.dump(result, out, indent=1)
+    print(f"\nwrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
