@@ -139,5 +139,29 @@ def test_cli_smoke_run_writes_the_documented_files(tmp_path, capsys):
     assert "| sampler | T | S | SA |" in summary and "## breakout" in summary
     with open(out / "umaze" / "sorted_frequencies.csv") as handle:
         sorted_rows = list(csv.DictReader(handle))
-    usr_states = [int(r["count"]) for r in sorted_rows if r["sampler"] == "usr" and r["kind"] == "state"]
-    assert usr_states == sorted(usr_states, reverse=True) and sum(usr_states) == 60 * 64
+    assert list(sorted_rows[0]) == ["sampler", "kind", "count", "entries", "first_rank"]
+    usr_states = [r for r in sorted_rows if r["sampler"] == "usr" and r["kind"] == "state"]
+    counts = [int(r["count"]) for r in usr_states]
+    assert counts == sorted(counts, reverse=True) and len(set(counts)) == len(counts)
+    assert sum(int(r["count"]) * int(r["entries"]) for r in usr_states) == 60 * 64
+    ranks = [int(r["first_rank"]) for r in usr_states]
+    assert ranks[0] == 0 and all(b - a == int(r["entries"]) for a, b, r in zip(ranks, ranks[1:], usr_states))
+
+
+def test_aggregate_combines_runs(tmp_path):
+    from replaycore.analysis import aggregate
+
+    runs = []
+    for seed in (0, 1):
+        out = tmp_path / f"seed{seed}"
+        cli.main(["--env", "umaze", "--transitions", "800", "--batches", "40", "--samplers", "uer,usr",
+                  "--seed", str(seed), "--out", str(out), "--no-progress"])
+        runs.append(out)
+    csv_path, md_path = aggregate.write(runs, tmp_path / "both")
+    with open(csv_path) as handle:
+        rows = list(csv.DictReader(handle))
+    assert list(rows[0]) == ["env", "sampler", "kind", "runs", "mean", "min", "max"]
+    assert len(rows) == 2 * 3 and all(r["runs"] == "2" for r in rows)
+    for row in rows:
+        assert float(row["min"]) <= float(row["mean"]) <= float(row["max"])
+    assert "### umaze" in md_path.read_text()

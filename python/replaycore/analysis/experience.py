@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -47,11 +48,14 @@ def episode_time_limit(env: gym.Env) -> int | None:
     return None if limit is None else int(limit)
 
 
-def collect_random_experience(env: gym.Env, num_transitions: int, seed: int | None = None) -> Experience:
+def collect_random_experience(
+    env: gym.Env, num_transitions: int, seed: int | None = None, progress: Callable[[int], None] | None = None
+) -> Experience:
     """Runs a uniformly random policy for ``num_transitions`` steps, resetting at episode ends.
 
     The env must have a ``Discrete`` action space. The last episode may be cut off by the
-    budget; its last transition is then neither terminated nor truncated.
+    budget; its last transition is then neither terminated nor truncated. ``progress(n)`` is
+    called with the number of new transitions every 1,000 steps and at the end.
     """
     if not isinstance(num_transitions, (int, np.integer)) or num_transitions < 1:
         raise ValueError(f"num_transitions: expected a positive integer, got {num_transitions!r}")
@@ -77,6 +81,10 @@ def collect_random_experience(env: gym.Env, num_transitions: int, seed: int | No
         rewards[i], terminated[i], truncated[i] = reward, term, trunc
         starting = bool(term or trunc)
         obs = env.reset()[0] if starting else next_obs
+        if progress and (i + 1) % 1000 == 0:
+            progress(1000)
+    if progress and num_transitions % 1000:
+        progress(num_transitions % 1000)
     return Experience(
         obs=observations,
         action=actions.astype(np.int64),

@@ -2,7 +2,7 @@
 
 * :func:`plot_sorted_frequencies`: Figures 4.5-4.7 / Appendix A - replay counts sorted from
   most to least replayed, one panel per sampler, one row per kind (transition, state,
-  state-action); CSV columns ``sampler,kind,rank,count``.
+  state-action); CSV columns ``sampler,kind,count,entries,first_rank`` (run-length encoded).
 * :func:`plot_propagation`: greedy goal rate and relative value error against batches, one
   line per sampler; CSV columns ``sampler,batch,goal_rate,value_error``.
 * :func:`plot_umaze_maps`: the U-maze's state histogram in the buffer (Figure 4.1b / 4.2) and
@@ -58,13 +58,29 @@ def plot_sorted_frequencies(study: "EnvStudy", path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    with open(path.with_suffix(".csv"), "w", newline="") as handle:
+    write_sorted_counts_csv(study, path.with_suffix(".csv"))
+    return path
+
+
+def write_sorted_counts_csv(study: "EnvStudy", path: Path) -> Path:
+    """The sorted replay counts, run-length encoded (lossless and small for 10^5 entries).
+
+    Columns ``sampler,kind,count,entries,first_rank``: ``entries`` live entries were replayed
+    exactly ``count`` times, at ranks ``first_rank .. first_rank + entries - 1`` of the sorted
+    plot (rank 0 = most replayed). Rows run from the most to the least replayed.
+    """
+    with open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["sampler", "kind", "rank", "count"])
-        for result in results:
+        writer.writerow(["sampler", "kind", "count", "entries", "first_rank"])
+        for result in study.results:
             for kind in KINDS:
-                for rank, count in enumerate(result.sorted_counts[kind]):
-                    writer.writerow([result.sampler, kind, rank, int(count)])
+                counts = result.sorted_counts[kind]  # non-increasing
+                if counts.size == 0:
+                    continue
+                starts = np.flatnonzero(np.r_[True, counts[1:] != counts[:-1]])
+                lengths = np.diff(np.r_[starts, counts.size])
+                for start, length in zip(starts, lengths):
+                    writer.writerow([result.sampler, kind, int(counts[start]), int(length), int(start)])
     return path
 
 

@@ -154,9 +154,7 @@ def prepare_env(name: str, config: StudyConfig, progress: Progress | None = None
     from replaycore.envs import make_env, resolve_env_id
 
     env = make_env(name, seed=config.seed, observation=config.observation, fixed_layout=config.fixed_layout and resolve_env_id(name).startswith("MiniGrid-"))
-    experience = collect_random_experience(env, config.transitions, seed=config.seed)
-    if progress:
-        progress(config.transitions)
+    experience = collect_random_experience(env, config.transitions, seed=config.seed, progress=progress)
     encoder = _make_encoder(config)
     state_keys = encoder.encode(experience.obs)
     next_keys = encoder.encode(experience.next_obs)
