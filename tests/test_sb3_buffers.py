@@ -1,6 +1,7 @@
 """replaycore.sb3 buffers on their own: SB3's constructor and shapes, replaycore's storage,
 time limits with several envs, device placement and pickling."""
 
+import functools
 import pickle
 
 import numpy as np
@@ -126,6 +127,23 @@ def test_options_reach_the_replaycore_buffer():
     assert (ter.replaycore_buffer.mix_ratio, ter.replaycore_buffer.mix_with) == (0.25, "uniform")
     usr = UniformStateReplayBuffer(10, OBS_SPACE, ACTION_SPACE, encoder=rc.ExactHash())
     assert isinstance(usr.replaycore_buffer.encoder, rc.ExactHash)
+
+
+def test_encoders_may_be_given_as_factories_and_buffers_with_encoders_pickle():
+    exact = UniformStateReplayBuffer(10, OBS_SPACE, ACTION_SPACE, encoder=rc.ExactHash)
+    projection = UniformStateReplayBuffer(10, OBS_SPACE, ACTION_SPACE,
+                                          encoder=functools.partial(rc.RandomProjection, dim=5, seed=2))
+    assert isinstance(exact.replaycore_buffer.encoder, rc.ExactHash)
+    assert (projection.replaycore_buffer.encoder.dim, projection.replaycore_buffer.encoder.seed) == (5, 2)
+    instance = UniformStateReplayBuffer(10, OBS_SPACE, ACTION_SPACE, encoder=rc.ExactHash())
+    clone = pickle.loads(pickle.dumps(instance))
+    assert isinstance(clone.replaycore_buffer.encoder, rc.ExactHash)
+    clone.reset()
+    assert isinstance(clone.replaycore_buffer.encoder, rc.ExactHash)
+    with pytest.raises(TypeError, match="encoder: expected a replaycore.RandomProjection or replaycore.ExactHash"):
+        UniformStateReplayBuffer(10, OBS_SPACE, ACTION_SPACE, encoder="exact")
+    with pytest.raises(TypeError, match="encoder: expected the factory to return a replaycore encoder, got int"):
+        UniformStateReplayBuffer(10, OBS_SPACE, ACTION_SPACE, encoder=int)
 
 
 def test_bad_arguments_are_rejected_with_clear_errors():

@@ -153,6 +153,16 @@ def test_save_and_load_replay_buffer_continue_with_identical_samples(tmp_path, n
             assert (x is None and y is None) or torch.equal(x, y)
 
 
+def test_model_save_and_load_keep_an_encoder_given_as_a_factory(tmp_path):
+    model = DQN("MlpPolicy", gym.make("CartPole-v1"), learning_starts=1000, replay_buffer_class=UniformStateReplayBuffer,
+                replay_buffer_kwargs=dict(encoder=rc.ExactHash), seed=0)
+    model.learn(50)
+    model.save(tmp_path / "model.zip")
+    loaded = DQN.load(tmp_path / "model.zip", env=gym.make("CartPole-v1"))
+    assert isinstance(loaded.replay_buffer, UniformStateReplayBuffer)
+    assert isinstance(loaded.replay_buffer.replaycore_buffer.encoder, rc.ExactHash)
+
+
 def test_time_limits_with_two_envs_are_stored_as_truncations():
     env = make_vec_env("CartPole-v1", n_envs=2, seed=0, env_kwargs=dict(max_episode_steps=12))
     model = DQN("MlpPolicy", env, buffer_size=2000, replay_buffer_class=UniformStateReplayBuffer, **SMALL)

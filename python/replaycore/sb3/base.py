@@ -12,6 +12,7 @@ from stable_baselines3.common.buffers import BaseBuffer, ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
 from replaycore.buffers.base import ReplayBuffer as CoreReplayBuffer
+from replaycore.encoders import StateEncoder
 from replaycore.sb3.infos import truncation_flags
 from replaycore.sb3.samples import WeightedReplayBufferSamples
 from replaycore.sb3.spaces import check_action_space, observation_layout
@@ -42,6 +43,9 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
     * ``handle_timeout_termination``: a step whose info says ``TimeLimit.truncated`` is stored
       as truncated, not terminated, so its ``dones`` is 0 and TD targets bootstrap through it.
       When off, ``done`` is stored as given (truncations the loop reports as done are terminal).
+    * ``encoder``: a replaycore encoder, or a factory of one such as ``replaycore.ExactHash`` or
+      ``functools.partial(replaycore.RandomProjection, dim=4)``. Prefer a factory with SB3:
+      ``model.save()`` pickles ``replay_buffer_kwargs`` and encoder instances do not pickle.
     * ``seed`` (default ``None``): seeds replaycore's sampling RNG. ``None`` draws it from
       numpy's global RNG, which SB3 seeds with the algorithm's ``seed``, so ``DQN(seed=...)``
       runs are reproducible as with SB3's own buffer.
@@ -82,15 +86,18 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         self.handle_timeout_termination = bool(handle_timeout_termination)
         if options.get("seed") is None:
             options["seed"] = int(np.random.randint(0, 2**63 - 1, dtype=np.int64))
+        encoder = _build_encoder(options.pop("encoder", None))
+        # The options minus the encoder, which the replaycore buffer holds (and pickles).
         self.options = options
-        self.replaycore_buffer = self._new_replaycore_buffer()
+        self.replaycore_buffer = self._new_replaycore_buffer(encoder)
 
-    def _new_replaycore_buffer(self) -> CoreReplayBuffer:
+    def _new_replaycore_buffer(self, encoder: StateEncoder | None) -> CoreReplayBuffer:
         return self.replaycore_class(
             self.buffer_size * self.n_envs,
             self.stored_obs_shape,
             self.stored_obs_dtype,
             num_envs=self.n_envs,
+            encoder=encoder,
             **self.options,
         )
 
@@ -194,7 +201,27 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
     def reset(self) -> None:
         """Empties the buffer: a fresh replaycore buffer with the same options and seed."""
         super().reset()
-        self.replaycore_buffer = self._new_replaycore_buffer()
+        self.replaycore_buffer = self._new_replaycore_buffer(self.replaycore_buffer.encoder)
+
+
+def _build_encoder(encoder: Any) -> StateEncoder | None:
+    """An encoder instance, or a factory called once to make one (a class such as
+    ``replaycore.ExactHash`` or a ``functools.partial`` of ``replaycore.RandomProjection``).
+
+    Factories pickle where encoder instances do not, so SB3's ``model.save()``, which pickles
+    ``replay_buffer_kwargs``, works with them.
+    """
+    if encoder is None or isinstance(encoder, StateEncoder):
+        return encoder
+    if callable(encoder):
+        built = encoder()
+        if not isinstance(built, StateEncoder):
+            raise TypeError(f"encoder: expected the factory to return a replaycore encoder, got {type(built).__name__}")
+        return built
+    raise TypeError(
+        "encoder: expected a replaycore.RandomProjection or replaycore.ExactHash, a factory of one "
+        f"(such as replaycore.ExactHash), or None, got {type(encoder).__name__}"
+    )
 
 
 def _positive_int(name: str, value: Any) -> int:
