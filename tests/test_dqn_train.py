@@ -86,8 +86,10 @@ def test_resume_after_interruption_equals_an_uninterrupted_run(tmp_path, buffer)
 def test_resume_without_buffer_snapshot_restarts_learning(tmp_path):
     config = TINY.replace(checkpoint_every=500, checkpoint_buffer=False, learning_starts=200)
     train(chain_factory(), "uer", config, out_dir=tmp_path, seed=0, stop_at_step=600)
-    assert not (tmp_path / "checkpoint" / "buffer.npz").exists()
-    result = train(chain_factory(), "uer", config, out_dir=tmp_path, seed=0)
+    assert (tmp_path / "checkpoint" / "state.pt").exists()
+    assert not (tmp_path / "checkpoint" / "buffer.rcb").exists()
+    with pytest.warns(RuntimeWarning, match="empty buffer"):
+        result = train(chain_factory(), "uer", config, out_dir=tmp_path, seed=0)
     rows = read_csv(tmp_path / "metrics.csv")
     assert result.finished and [int(r["step"]) for r in rows] == [500, 1000, 1500]
     # Updates every 2 steps from step 200 to 500, then none until 500 + 200 = 700, then to 1500.

@@ -1,8 +1,8 @@
 """Checkpoint files of a run: ``checkpoint/state.pt`` (model, optimiser, counters, RNG states,
-the pickled training env) and ``checkpoint/buffer.npz`` (the buffer snapshot, when kept).
+the pickled training env) and ``checkpoint/buffer.rcb`` (the buffer, when kept).
 
-Both are written to temporary names and renamed, state.pt last, and each records its step;
-:func:`load_state` refuses a buffer snapshot whose step differs from the state's.
+Both are written to temporary names and renamed, state.pt last; state.pt records how many
+transitions the saved buffer had received, so a buffer file from another step is refused.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 STATE_FILE = "state.pt"
-BUFFER_FILE = "buffer.npz"
+BUFFER_FILE = "buffer.rcb"  # the buffer's own checkpoint format (ReplayBuffer.save)
 FORMAT = 1
 
 

@@ -47,9 +47,9 @@ class TrainConfig:
     eval_episodes: int = 10
     eval_epsilon: float = 0.01
     checkpoint_every: int | None = None  # None: no checkpoints (no resume)
-    # True: checkpoints hold the buffer's contents so a resumed run equals an uninterrupted
-    # one (the buffer is rebuilt at every checkpoint). False: a resumed run restarts with an
-    # empty buffer and waits for ``learning_starts`` new transitions before learning again.
+    # True: checkpoints hold the whole buffer (ReplayBuffer.save), so a resumed run equals an
+    # uninterrupted one. False: a resumed run restarts with an empty buffer and waits for
+    # ``learning_starts`` new transitions before learning again (for buffers too big to save).
     checkpoint_buffer: bool = True
     observation: str = "image"  # MiniGrid only: "image" (40x40x3 RGB) or "symbolic"
     sticky_actions: float | None = None  # MinAtar only

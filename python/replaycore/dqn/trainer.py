@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
+import warnings
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,13 +30,15 @@ import numpy as np
 import torch
 
 from replaycore import make_buffer
-from replaycore.dqn import buffer_state, checkpoint
+from replaycore.buffers.base import ReplayBuffer
+from replaycore.dqn import checkpoint
 from replaycore.dqn.agent import DQNAgent
 from replaycore.dqn.config import TrainConfig
 from replaycore.dqn.environment import EnvFactory, env_factory, input_scale, storage_dtype
 from replaycore.dqn.evaluation import evaluate
 from replaycore.dqn.metrics import CsvLog
 from replaycore.dqn.networks import choose_network, make_network
+from replaycore.dqn.replay_counts import save_replay_counts
 from replaycore.dqn.schedule import LinearSchedule
 
 METRIC_COLUMNS = ("step", "eval_return", "eval_return_min", "eval_return_max", "eval_return_std",
@@ -153,7 +156,7 @@ class _TrainingLoop:
         self.rng = np.random.default_rng(derived_seed(seed, _ACTIONS))
         self.epsilon = LinearSchedule(config.eps_start, config.eps_end, config.eps_decay_steps)
         self.beta = LinearSchedule(config.beta_start, config.beta_end, config.total_steps)
-        self.buffer = self._new_buffer(derived_seed(seed, _BUFFER))
+        self.buffer: ReplayBuffer | None = None  # made by start_fresh or restore
         self.writer = None
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
@@ -180,13 +183,10 @@ class _TrainingLoop:
         self.episode_log: CsvLog | None = None
 
     # -- setup ----------------------------------------------------------------------------
-    def _new_buffer(self, seed: int, contents: dict[str, np.ndarray] | None = None):
+    def _new_buffer(self, seed: int) -> ReplayBuffer:
         options = dict(self.config.buffer_options.get(self.buffer_name, {}))
-        kwargs = dict(capacity=self.config.buffer_size, obs_shape=self.obs_shape, obs_dtype=self.obs_dtype,
-                      seed=seed, **options)
-        if contents is None:
-            return make_buffer(self.buffer_name, **kwargs)
-        return buffer_state.rebuild(self.buffer_name, contents, **kwargs)
+        return make_buffer(self.buffer_name, capacity=self.config.buffer_size, obs_shape=self.obs_shape,
+                           obs_dtype=self.obs_dtype, seed=seed, **options)
 
     def _open_logs(self) -> None:
         self.metrics = CsvLog(self.out / "metrics.csv", METRIC_COLUMNS)
@@ -198,6 +198,7 @@ class _TrainingLoop:
         shutil.rmtree(self.out / "replay_counts", ignore_errors=True)
         obs, _ = self.env.reset()  # the factory seeded the env: its first reset uses that seed
         self.obs = np.asarray(obs, dtype=self.obs_dtype)
+        self.buffer = self._new_buffer(derived_seed(self.seed, _BUFFER))
         self._open_logs()
 
     def restore(self) -> None:
@@ -213,6 +214,7 @@ class _TrainingLoop:
         if state["env"] is not None:
             import pickle
 
+            self.env.close()
             self.env = pickle.loads(state["env"])
             self.obs = state["obs"]
         else:
@@ -221,13 +223,19 @@ class _TrainingLoop:
             obs, _ = self.env.reset()
             self.obs, self.episode_return, self.episode_length = np.asarray(obs, dtype=self.obs_dtype), 0.0, 0
         buffer_path = checkpoint.checkpoint_dir(self.out) / checkpoint.BUFFER_FILE
-        if state["buffer_saved"]:
-            contents, saved_step = buffer_state.load(buffer_path)
-            if saved_step != self.step:
-                raise ValueError(f"{buffer_path}: expected the buffer of step {self.step}, got step {saved_step}")
-            self.buffer = self._new_buffer(derived_seed(self.seed, _BUFFER, self.step), contents)
+        if state["buffer_total_added"] is not None:
+            buffer = ReplayBuffer.load(buffer_path)  # data, indices, counters and RNG state: exact
+            if buffer.total_added != state["buffer_total_added"] or buffer.name != self.buffer_name:
+                raise ValueError(f"{buffer_path}: expected the {self.buffer_name} buffer of step {self.step} "
+                                 f"({state['buffer_total_added']} transitions added), got {buffer.name} with "
+                                 f"{buffer.total_added}")
+            self.buffer = buffer
         else:
             # The buffer restarts empty: learning waits until it holds learning_starts again.
+            warnings.warn(f"resuming {self.out} at step {self.step} with an empty buffer (checkpoint_buffer=False); "
+                          f"learning resumes at step {self.step + self.config.learning_starts}", RuntimeWarning,
+                          stacklevel=2)
+            self.buffer = self._new_buffer(derived_seed(self.seed, _BUFFER, self.step))
             self.learn_from = self.step + self.config.learning_starts
         CsvLog.truncate_after(self.out / "metrics.csv", self.step)
         CsvLog.truncate_after(self.out / "episodes.csv", self.step)
@@ -346,16 +354,18 @@ class _TrainingLoop:
         self.loss_sum, self.loss_count = 0.0, 0
 
     def _checkpoint(self) -> None:
-        """Saves everything ``restore`` needs. With ``checkpoint_buffer``, the buffer is also
-        snapshotted and rebuilt with a seed derived from the step, in this run exactly as in a
-        resumed one; the replay counters of the ending segment are saved first."""
-        buffer_saved = self.config.checkpoint_buffer
-        if buffer_saved:
-            buffer_state.save_replay_counts(self.out / "replay_counts" / f"step_{self.step:010d}.npz", self.buffer,
-                                            self.step)
-            contents = buffer_state.snapshot(self.buffer)
-            buffer_state.save(checkpoint.checkpoint_dir(self.out) / checkpoint.BUFFER_FILE, contents, self.step)
-            self.buffer = self._new_buffer(derived_seed(self.seed, _BUFFER, self.step), contents)
+        """Saves everything ``restore`` needs, and the replay counters of this moment. With
+        ``checkpoint_buffer`` the buffer is saved whole (its own checkpoint format: contents,
+        indices, counters, RNG state), so a resumed run equals an uninterrupted one. The buffer
+        file is written first and state.pt last: a crash in between leaves the previous
+        state.pt, whose ``buffer_total_added`` then no longer matches, and restore refuses."""
+        save_replay_counts(self.out / "replay_counts" / f"step_{self.step:010d}.npz", self.buffer, self.step)
+        buffer_total_added = None
+        if self.config.checkpoint_buffer:
+            directory = checkpoint.checkpoint_dir(self.out)
+            directory.mkdir(parents=True, exist_ok=True)
+            self.buffer.save(directory / checkpoint.BUFFER_FILE)
+            buffer_total_added = self.buffer.total_added
         state = {
             "agent": self.agent.state_dict(),
             "numpy_rng": self.rng.bit_generator.state,
@@ -363,7 +373,7 @@ class _TrainingLoop:
             "env": checkpoint.pickle_env(self.env),
             "obs": self.obs,
             "recent_returns": list(self.recent_returns),
-            "buffer_saved": buffer_saved,
+            "buffer_total_added": buffer_total_added,
         }
         for name in ("step", "updates", "episodes", "eval_count", "episode_return", "episode_length", "loss_sum",
                      "loss_count", "learn_from", "last_eval_return", "loop_seconds", "buffer_seconds",
@@ -378,7 +388,7 @@ class _TrainingLoop:
         return self.buffer_seconds / self.loop_seconds if self.loop_seconds > 0 else 0.0
 
     def _finish(self) -> RunResult:
-        buffer_state.save_replay_counts(self.out / "replay_counts" / "final.npz", self.buffer, self.step)
+        save_replay_counts(self.out / "replay_counts" / "final.npz", self.buffer, self.step)
         torch.save(self.agent.online.state_dict(), self.out / "model.pt")
         speed = {
             "steps_per_second": self._steps_per_second(),
