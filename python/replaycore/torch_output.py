@@ -46,7 +46,7 @@ class TorchBatch(NamedTuple):
     next_obs: torch.Tensor
     terminated: torch.Tensor
     weight: torch.Tensor
-    index: np.ndarray
+    index: np.ndarray  # type: ignore[assignment]  # the name Batch uses; shadows tuple.index
 
 
 def _import_torch() -> Any:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numbers
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 import torch as th
@@ -158,8 +158,9 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         (see :class:`WeightedReplayBufferSamples`).
         """
         batch = self.replaycore_buffer.sample(batch_size)
-        obs = self._normalize_obs(batch.obs, env)
-        next_obs = self._normalize_obs(batch.next_obs, env)
+        # Observations are single arrays here (no dict spaces), so normalizing gives arrays.
+        obs = cast(np.ndarray, self._normalize_obs(batch.obs, env))
+        next_obs = cast(np.ndarray, self._normalize_obs(batch.next_obs, env))
         reward = self._normalize_reward(batch.reward.reshape(-1, 1), env)
         return WeightedReplayBufferSamples(
             observations=self._tensor(obs),

@@ -7,6 +7,8 @@ in CleanRL-style scripts. Options are those of the replaycore class named in eac
 
 from __future__ import annotations
 
+from typing import cast
+
 from replaycore.buffers import (
     PrioritizedReplay,
     TopologicalReplay,
@@ -35,11 +37,11 @@ class PrioritizedReplayBuffer(ReplaycoreReplayBuffer):
 
     @property
     def beta(self) -> float:
-        return self.replaycore_buffer.beta
+        return cast(PrioritizedReplay, self.replaycore_buffer).beta
 
     @beta.setter
     def beta(self, value: float) -> None:
-        self.replaycore_buffer.beta = value
+        cast(PrioritizedReplay, self.replaycore_buffer).beta = value
 
 
 class TopologicalReplayBuffer(PrioritizedReplayBuffer):

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import stable_baselines3
 import torch as th
 from torch.nn import functional as F
+
+from replaycore.sb3.samples import WeightedReplayBufferSamples
 
 
 class DQN(stable_baselines3.DQN):
@@ -26,7 +30,8 @@ class DQN(stable_baselines3.DQN):
         self._update_learning_rate(self.policy.optimizer)
         losses = []
         for _ in range(gradient_steps):
-            samples = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            # A prioritized buffer is one of replaycore's, whose samples carry weights and indices.
+            samples = cast(WeightedReplayBufferSamples, self.replay_buffer.sample(batch_size, env=self._vec_normalize_env))  # type: ignore[union-attr]
             discount = self.gamma if samples.discounts is None else samples.discounts
             with th.no_grad():
                 next_values = self.q_net_target(samples.next_observations).max(dim=1).values.reshape(-1, 1)

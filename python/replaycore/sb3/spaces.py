@@ -7,6 +7,8 @@ become float32, the precision SB3's policies compute in anyway.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from gymnasium import spaces
 
@@ -14,7 +16,7 @@ from gymnasium import spaces
 _FLOAT32_EXACT = 2**24
 
 
-def _integers_fit(low: np.ndarray, high: np.ndarray, top: int) -> bool:
+def _integers_fit(low: Any, high: Any, top: int) -> bool:
     return bool(np.all(np.asarray(low) >= -top) and np.all(np.asarray(high) <= top))
 
 
@@ -47,10 +49,10 @@ def observation_layout(space: spaces.Space) -> tuple[tuple[int, ...], np.dtype]:
     if isinstance(space, spaces.MultiDiscrete):
         if space.nvec.ndim != 1:
             raise TypeError(f"observation_space: expected a one-dimensional MultiDiscrete space, got {space}")
-        low, high = space.start, space.start + space.nvec - 1
-        if np.all(low >= 0) and np.all(high <= 255):
+        lowest, highest = space.start, space.start + space.nvec - 1
+        if np.all(lowest >= 0) and np.all(highest <= 255):
             return (len(space.nvec),), np.dtype(np.uint8)
-        if _integers_fit(low, high, _FLOAT32_EXACT):
+        if _integers_fit(lowest, highest, _FLOAT32_EXACT):
             return (len(space.nvec),), np.dtype(np.float32)
         raise TypeError(f"observation_space: expected MultiDiscrete values within +-2**24, got {space}")
     raise TypeError(
