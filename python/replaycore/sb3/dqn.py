@@ -31,7 +31,8 @@ class DQN(stable_baselines3.DQN):
         losses = []
         for _ in range(gradient_steps):
             # A prioritized buffer is one of replaycore's, whose samples carry weights and indices.
-            samples = cast(WeightedReplayBufferSamples, self.replay_buffer.sample(batch_size, env=self._vec_normalize_env))  # type: ignore[union-attr]
+            drawn = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            samples = cast(WeightedReplayBufferSamples, drawn)
             discount = self.gamma if samples.discounts is None else samples.discounts
             with th.no_grad():
                 next_values = self.q_net_target(samples.next_observations).max(dim=1).values.reshape(-1, 1)
