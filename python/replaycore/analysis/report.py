@@ -74,7 +74,8 @@ def summary_markdown(studies: list["EnvStudy"], config: "StudyConfig", command: 
         lines += [
             f"## {study.env} (`{study.env_id}`)",
             "",
-            f"{info['transitions']} transitions, {info['episodes']} episodes ({info['goal_episodes']} reached the goal), "
+            f"{info['transitions']} transitions, {info['episodes']} episodes ({info['goal_episodes']} ended at a positive-reward "
+            f"termination, i.e. the goal), {info['start_states']} distinct start states ({info['solvable_starts']} solvable in the data), "
             f"{info['states']} states, {info['state_actions']} state-action pairs; buffer contents as a state "
             f"distribution: H / log n = {study.data_state_stats.normalized_entropy:.3f}.",
             "",
