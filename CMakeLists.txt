@@ -60,3 +60,12 @@ target_compile_options(_core PRIVATE
   $<$<AND:$<BOOL:${REPLAYCORE_WERROR}>,$<CXX_COMPILER_ID:GNU,Clang,AppleClang>>:-Werror>)
 
 install(TARGETS _core LIBRARY DESTINATION replaycore)
+
+# C++ tests of the core (no Python): cmake -DREPLAYCORE_BUILD_TESTS=ON, then ctest.
+option(REPLAYCORE_BUILD_TESTS "Build the C++ core tests" OFF)
+if(REPLAYCORE_BUILD_TESTS)
+  enable_testing()
+  add_executable(replaycore_core_tests cpp/tests/test_core.cpp)
+  target_link_libraries(replaycore_core_tests PRIVATE replaycore_core)
+  add_test(NAME replaycore_core_tests COMMAND replaycore_core_tests)
+endif()

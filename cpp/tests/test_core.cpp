@@ -1,0 +1,163 @@
+// C++ tests of the core without Python, for ctest and the sanitizer build
+// (scripts/sanitize.sh). Each check aborts with its location on failure.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "replaycore/exact_hash.hpp"
+#include "replaycore/key_index.hpp"
+#include "replaycore/random_projection.hpp"
+#include "replaycore/replay_buffer.hpp"
+#include "replaycore/serialization.hpp"
+#include "replaycore/sum_tree.hpp"
+
+using namespace replaycore;
+
+#define CHECK(condition)                                                        \
+  do {                                                                          \
+    if (!(condition)) {                                                         \
+      std::fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #condition); \
+      std::abort();                                                             \
+    }                                                                           \
+  } while (0)
+
+namespace {
+
+void test_key_index_stays_exact_under_random_churn() {
+  Rng rng(1);
+  KeyIndex index(64);
+  std::map<int64_t, uint64_t> model;  // slot -> key
+  for (int step = 0; step < 20000; ++step) {
+    const int64_t slot = static_cast<int64_t>(rng.below(64));
+    if (model.count(slot)) {
+      index.erase(slot);
+      model.erase(slot);
+    } else {
+      const uint64_t key = rng.below(10);
+      index.insert(slot, key);
+      model[slot] = key;
+    }
+    std::set<uint64_t> keys;
+    for (const auto& [s, k] : model) keys.insert(k);
+    CHECK(index.num_keys() == static_cast<int64_t>(keys.size()));
+    CHECK(index.num_slots() == static_cast<int64_t>(model.size()));
+    if (!model.empty()) CHECK(model.count(index.draw_slot(rng)) == 1);
+  }
+}
+
+void test_sum_tree_prefix_search() {
+  SumTree tree(5);
+  const double values[5] = {1.0, 0.0, 2.0, 0.5, 0.5};
+  for (int i = 0; i < 5; ++i) tree.set(i, values[i]);
+  CHECK(tree.total() == 4.0);
+  CHECK(tree.min() == 0.0);
+  CHECK(tree.find_prefix(0.0) == 0);
+  CHECK(tree.find_prefix(0.999) == 0);
+  CHECK(tree.find_prefix(1.0) == 2);  // skips the zero leaf
+  CHECK(tree.find_prefix(3.2) == 3);
+  CHECK(tree.find_prefix(3.9999) == 4);
+  tree.clear(1);
+  CHECK(tree.min() == 0.5);
+}
+
+void test_projection_is_exact_for_integer_observations() {
+  RandomProjection projection(3, 6, 7);
+  projection.bind_features(4800);
+  std::vector<uint8_t> frames(4800 * 5);
+  Rng rng(2);
+  for (auto& byte : frames) byte = static_cast<uint8_t>(rng.below(256));
+  uint64_t batch[5];
+  projection.encode(frames.data(), ObsDtype::uint8, 5, batch);
+  for (int i = 0; i < 5; ++i) {
+    uint64_t single;
+    projection.encode(frames.data() + 4800 * i, ObsDtype::uint8, 1, &single);
+    CHECK(single == batch[i]);
+  }
+}
+
+ReplayConfig config_for(SamplerKind sampler) {
+  ReplayConfig config;
+  config.sampler = sampler;
+  config.capacity = 50;
+  config.obs_shape = {6};
+  config.seed = 3;
+  return config;
+}
+
+// Random episodes through every sampler, with wrap-around, sampling, priority updates and a
+// checkpoint round trip whose later samples must equal the original's.
+void test_buffer_round_trip(SamplerKind sampler) {
+  auto buffer = std::make_unique<ReplayBuffer>(config_for(sampler), std::make_shared<ExactHash>());
+  Rng rng(4);
+  std::vector<uint8_t> obs(6), next(6);
+  for (int t = 0; t < 400; ++t) {
+    for (auto& byte : next) byte = static_cast<uint8_t>(rng.below(4));
+    const bool terminated = rng.below(10) == 0;
+    const int64_t action = static_cast<int64_t>(rng.below(3));
+    const float reward = 0.0f;
+    const bool truncated = false;
+    buffer->add(1, obs.data(), next.data(), &action, &reward, &terminated, &truncated);
+    obs = terminated ? std::vector<uint8_t>(6, 9) : next;
+    if (t % 7 == 0) {
+      std::vector<uint64_t> ids(16);
+      std::vector<float> weights(16);
+      std::vector<double> errors(16, 0.5);
+      SampleOutput out;
+      out.ids = ids.data();
+      out.weights = weights.data();
+      buffer->sample(16, out);
+      buffer->update_priorities(16, ids.data(), errors.data());
+    }
+  }
+  std::vector<uint8_t> bytes(buffer->checkpoint_bytes());
+  MemorySink sink(bytes.data(), bytes.size());
+  buffer->save(sink);
+  MemorySource source(bytes.data(), bytes.size());
+  auto loaded = ReplayBuffer::load(source);
+  for (int round = 0; round < 5; ++round) {
+    std::vector<uint64_t> a(32), b(32);
+    std::vector<float> wa(32), wb(32);
+    std::vector<uint8_t> oa(32 * 6), ob(32 * 6);
+    SampleOutput out_a, out_b;
+    out_a.ids = a.data();
+    out_a.weights = wa.data();
+    out_a.obs = oa.data();
+    out_b.ids = b.data();
+    out_b.weights = wb.data();
+    out_b.obs = ob.data();
+    buffer->sample(32, out_a);
+    loaded->sample(32, out_b);
+    CHECK(a == b);
+    CHECK(wa == wb);
+    CHECK(oa == ob);
+  }
+  // Corrupting a byte is caught by the checksum.
+  bytes[bytes.size() / 2] ^= 1;
+  MemorySource corrupted(bytes.data(), bytes.size());
+  bool rejected = false;
+  try {
+    ReplayBuffer::load(corrupted);
+  } catch (const std::invalid_argument&) {
+    rejected = true;
+  }
+  CHECK(rejected);
+}
+
+}  // namespace
+
+int main() {
+  test_key_index_stays_exact_under_random_churn();
+  test_sum_tree_prefix_search();
+  test_projection_is_exact_for_integer_observations();
+  for (SamplerKind sampler : {SamplerKind::uniform, SamplerKind::prioritized, SamplerKind::topological,
+                              SamplerKind::uniform_state, SamplerKind::uniform_state_action}) {
+    test_buffer_round_trip(sampler);
+  }
+  std::puts("replaycore core tests passed");
+  return 0;
+}
