@@ -10,10 +10,12 @@ import pytest
 import replaycore as rc
 
 pytest.importorskip("stable_baselines3")
+import gymnasium as gym  # noqa: E402
 import torch  # noqa: E402
 from gymnasium import spaces  # noqa: E402
 from stable_baselines3.common.buffers import ReplayBuffer  # noqa: E402
 from stable_baselines3.common.type_aliases import ReplayBufferSamples  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
 
 from replaycore.sb3 import (  # noqa: E402
     SB3_BUFFERS,
@@ -221,6 +223,24 @@ def test_pickle_round_trip_gives_identical_later_samples(name):
         np.testing.assert_array_equal(a.indices, b.indices)
         original.update_priorities(a.indices, a.rewards[:, 0])
         clone.update_priorities(b.indices, b.rewards[:, 0])
+
+
+def test_vec_normalize_env_normalizes_sampled_observations_and_rewards():
+    env = VecNormalize(DummyVecEnv([lambda: gym.make("CartPole-v1")]))
+    env.reset()
+    for _ in range(50):  # gathers running statistics
+        env.step(np.array([env.action_space.sample()]))
+    space = env.observation_space
+    buffer = UniformReplayBuffer(100, space, env.action_space, seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        obs = rng.normal(size=(1, 4)).astype(np.float32)
+        buffer.add(obs, obs * 2, np.zeros(1), rng.normal(size=1), np.zeros(1, bool), [{}])
+    raw = pickle.loads(pickle.dumps(buffer)).sample(8)  # the same draw, unnormalized
+    normalized = buffer.sample(8, env=env)
+    np.testing.assert_allclose(normalized.observations.numpy(), env.normalize_obs(raw.observations.numpy()), rtol=1e-6)
+    np.testing.assert_allclose(normalized.rewards.numpy(), env.normalize_reward(raw.rewards.numpy()), rtol=1e-6)
+    assert not torch.equal(normalized.observations, raw.observations)
 
 
 def test_unseeded_buffers_follow_numpy_global_seed_like_sb3():

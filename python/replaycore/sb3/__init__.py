@@ -11,16 +11,21 @@ In a CleanRL-style script, replace ``stable_baselines3.common.buffers.ReplayBuff
 of the buffer classes; the constructor and ``add``/``sample`` calls stay as they are.
 """
 
-from replaycore.sb3.base import ReplaycoreReplayBuffer
-from replaycore.sb3.buffers import (
+try:
+    import stable_baselines3  # noqa: F401
+except ImportError as error:  # pragma: no cover - exercised only without the extra
+    raise ImportError("replaycore.sb3 needs stable-baselines3: pip install 'replaycore[sb3]'") from error
+
+from replaycore.sb3.base import ReplaycoreReplayBuffer  # noqa: E402
+from replaycore.sb3.buffers import (  # noqa: E402
     PrioritizedReplayBuffer,
     TopologicalReplayBuffer,
     UniformReplayBuffer,
     UniformStateActionReplayBuffer,
     UniformStateReplayBuffer,
 )
-from replaycore.sb3.dqn import DQN
-from replaycore.sb3.samples import WeightedReplayBufferSamples
+from replaycore.sb3.dqn import DQN  # noqa: E402
+from replaycore.sb3.samples import WeightedReplayBufferSamples  # noqa: E402
 
 # Short buffer names (as in replaycore.make_buffer) to SB3 buffer classes.
 SB3_BUFFERS: dict[str, type[ReplaycoreReplayBuffer]] = {
