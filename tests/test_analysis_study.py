@@ -165,3 +165,11 @@ def test_aggregate_combines_runs(tmp_path):
     for row in rows:
         assert float(row["min"]) <= float(row["mean"]) <= float(row["max"])
     assert "### umaze" in md_path.read_text()
+
+
+def test_the_replaycore_command_line_has_analyze():
+    from replaycore.cli import build_parser
+
+    args = build_parser().parse_args(["analyze", "--transitions", "10", "--out", "somewhere"])
+    assert args.run is cli.run and args.transitions == 10 and str(args.out) == "somewhere"
+    assert args.env == ["umaze", "lava-easy", "breakout"] and args.samplers == ["uer", "per", "ter", "ter-mix", "usr", "usar"]
