@@ -52,8 +52,9 @@ def test_is_an_sb3_replay_buffer_without_its_arrays(cls):
     assert buffer.device == torch.device("cpu")
     assert buffer.buffer_size == 33 and buffer.replaycore_buffer.capacity == 99
     assert isinstance(buffer.replaycore_buffer, cls.replaycore_class)
-    for array in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+    for array in ("observations", "next_observations", "actions", "rewards", "timeouts"):
         assert not hasattr(buffer, array), f"SB3 allocated {array}"
+    assert not isinstance(buffer.dones, np.ndarray)  # a write-only stand-in, see test_sb3_dqn
 
 
 def test_samples_have_sb3_shapes_and_consistent_rows():

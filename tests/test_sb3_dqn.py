@@ -19,6 +19,7 @@ from replaycore.sb3 import (  # noqa: E402
     DQN,
     SB3_BUFFERS,
     PrioritizedReplayBuffer,
+    UniformReplayBuffer,
     UniformStateReplayBuffer,
 )
 
@@ -161,6 +162,19 @@ def test_model_save_and_load_keep_an_encoder_given_as_a_factory(tmp_path):
     loaded = DQN.load(tmp_path / "model.zip", env=gym.make("CartPole-v1"))
     assert isinstance(loaded.replay_buffer, UniformStateReplayBuffer)
     assert isinstance(loaded.replay_buffer.replaycore_buffer.encoder, rc.ExactHash)
+
+
+def test_learning_twice_with_optimize_memory_usage_needs_no_trajectory_cut():
+    # SB3 writes replay_buffer.dones[pos] = True before the second learn(); replaycore ignores it.
+    model = DQN("MlpPolicy", gym.make("CartPole-v1"), buffer_size=1000, learning_starts=1000, optimize_memory_usage=True,
+                replay_buffer_class=UniformReplayBuffer, replay_buffer_kwargs=dict(handle_timeout_termination=False))
+    model.learn(100)
+    before = all_transitions(model.replay_buffer)
+    with pytest.warns(UserWarning, match="last trajectory in the replay buffer will be truncated"):
+        model.learn(100)
+    after = all_transitions(model.replay_buffer)
+    assert len(after.obs) == 200
+    np.testing.assert_array_equal(after.terminated[:100], before.terminated)
 
 
 def test_time_limits_with_two_envs_are_stored_as_truncations():

@@ -194,6 +194,18 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
             indices = indices.detach().reshape(-1).cpu().numpy()
         self.replaycore_buffer.update_priorities(np.asarray(indices).reshape(-1), np.asarray(td_errors).reshape(-1))
 
+    @property
+    def dones(self) -> _NothingToCut:
+        """Write-only stand-in for SB3's ``dones`` array, which this buffer does not have.
+
+        SB3's ``learn()`` with ``optimize_memory_usage=True`` and ``reset_num_timesteps=True``
+        cuts the last stored trajectory by writing ``replay_buffer.dones[pos] = True``, because
+        SB3's memory-optimized storage would otherwise read the next row as its ``next_obs``.
+        replaycore stores every transition's ``next_obs`` explicitly: there is nothing to cut,
+        so the write is accepted and changes nothing.
+        """
+        return _NothingToCut()
+
     # -- bookkeeping ----------------------------------------------------------------------
     def size(self) -> int:
         """Rows of ``n_envs`` transitions held, as SB3 counts (at most ``buffer_size``)."""
@@ -203,6 +215,13 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         """Empties the buffer: a fresh replaycore buffer with the same options and seed."""
         super().reset()
         self.replaycore_buffer = self._new_replaycore_buffer(self.replaycore_buffer.encoder)
+
+
+class _NothingToCut:
+    """Accepts SB3's ``dones[pos] = True`` trajectory cut and ignores it (see ``ReplaycoreReplayBuffer.dones``)."""
+
+    def __setitem__(self, index: Any, value: Any) -> None:
+        pass
 
 
 def _build_encoder(encoder: Any) -> StateEncoder | None:
