@@ -195,7 +195,7 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         self.replaycore_buffer.update_priorities(np.asarray(indices).reshape(-1), np.asarray(td_errors).reshape(-1))
 
     @property
-    def dones(self) -> _NothingToCut:
+    def dones(self) -> _NothingToCut:  # type: ignore[override]  # deliberately not SB3's array
         """Write-only stand-in for SB3's ``dones`` array, which this buffer does not have.
 
         SB3's ``learn()`` with ``optimize_memory_usage=True`` and ``reset_num_timesteps=True``
