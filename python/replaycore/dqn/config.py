@@ -31,6 +31,9 @@ class TrainConfig:
     optimizer_options: dict[str, Any] = field(default_factory=dict)
     max_grad_norm: float | None = None  # None: no clipping
     huber_delta: float = 1.0
+    # Rewards are multiplied by this before they enter the buffer (learning only; returns in
+    # metrics.csv and episodes.csv are always the environment's own).
+    reward_scale: float = 1.0
     eps_start: float = 1.0
     eps_end: float = 0.01
     eps_decay_steps: int = 50_000  # linear from eps_start to eps_end over these steps
@@ -72,6 +75,8 @@ class TrainConfig:
             value = getattr(self, name)
             if not 0.0 <= float(value) <= 1.0:
                 raise ValueError(f"{name}: expected a number in [0, 1], got {value!r}")
+        if not float(self.reward_scale) > 0.0:
+            raise ValueError(f"reward_scale: expected a positive number, got {self.reward_scale!r}")
         if not float(self.lr) > 0.0:
             raise ValueError(f"lr: expected a positive number, got {self.lr!r}")
         if self.optimizer not in OPTIMIZERS:

@@ -179,6 +179,9 @@ class _TrainingLoop:
         self.loop_seconds = 0.0
         self.buffer_seconds = 0.0
         self.timed_steps = 0
+        # CPU time of this process over the whole run, evaluations and checkpoints included:
+        # the cost of a run on one core whatever else loads the machine (wall time does not).
+        self.cpu_seconds = 0.0
         self.metrics: CsvLog | None = None
         self.episode_log: CsvLog | None = None
 
@@ -208,7 +211,7 @@ class _TrainingLoop:
         torch.set_rng_state(state["torch_rng"])
         for name in ("step", "updates", "episodes", "eval_count", "episode_return", "episode_length", "loss_sum",
                      "loss_count", "learn_from", "last_eval_return", "loop_seconds", "buffer_seconds",
-                     "timed_steps"):
+                     "timed_steps", "cpu_seconds"):
             setattr(self, name, state[name])
         self.recent_returns = deque(state["recent_returns"], maxlen=RECENT_EPISODES)
         if state["env"] is not None:
@@ -260,12 +263,14 @@ class _TrainingLoop:
         has_beta = hasattr(self.buffer, "beta")
         clock = time.perf_counter
         segment_start, segment_buffer_seconds, segment_first_step = clock(), 0.0, self.step
+        cpu_mark = time.process_time()
         while self.step < end:
             action = self.agent.act(self.obs, self.epsilon(self.step), self.rng)
             next_obs, reward, terminated, truncated, _ = self.env.step(action)
             next_obs = np.asarray(next_obs, dtype=self.obs_dtype)
             t0 = clock()
-            self.buffer.add(self.obs, action, float(reward), next_obs, bool(terminated), bool(truncated))
+            self.buffer.add(self.obs, action, float(reward) * config.reward_scale, next_obs, bool(terminated),
+                            bool(truncated))
             segment_buffer_seconds += clock() - t0
             self.episode_return += float(reward)
             self.episode_length += 1
@@ -302,9 +307,13 @@ class _TrainingLoop:
                     self._evaluate()
                 if (config.checkpoint_every is not None and step % config.checkpoint_every == 0
                         and step < config.total_steps):
+                    now = time.process_time()
+                    self.cpu_seconds += now - cpu_mark  # saved with the checkpoint
+                    cpu_mark = now
                     self._checkpoint()
                 segment_start, segment_buffer_seconds, segment_first_step = clock(), 0.0, self.step
         bar.close()
+        self.cpu_seconds += time.process_time() - cpu_mark
         if self.step < config.total_steps:  # stopped early: time since the last boundary is dropped
             return RunResult(self.out, self.step, False, self.last_eval_return, self._steps_per_second(),
                              self._buffer_share())
@@ -325,7 +334,9 @@ class _TrainingLoop:
         config = self.config
         self.eval_count += 1
         eval_seed = derived_seed(self.seed, _EVAL, self.eval_count)
-        eval_env = self.factory(eval_seed)  # a fresh env per evaluation: no state carried between them
+        # A fresh env per evaluation, so none carries state from the last. With a fixed layout
+        # the env seed *is* the layout: evaluate on the training layout.
+        eval_env = self.factory(derived_seed(self.seed, _ENV) if config.fixed_layout else eval_seed)
         try:
             result = evaluate(self.agent, eval_env, episodes=config.eval_episodes, epsilon=config.eval_epsilon,
                               seed=eval_seed, obs_dtype=self.obs_dtype)
@@ -377,7 +388,7 @@ class _TrainingLoop:
         }
         for name in ("step", "updates", "episodes", "eval_count", "episode_return", "episode_length", "loss_sum",
                      "loss_count", "learn_from", "last_eval_return", "loop_seconds", "buffer_seconds",
-                     "timed_steps"):
+                     "timed_steps", "cpu_seconds"):
             state[name] = getattr(self, name)
         checkpoint.save_state(self.out, state)
 
@@ -396,6 +407,8 @@ class _TrainingLoop:
             "loop_seconds": self.loop_seconds,
             "buffer_seconds": self.buffer_seconds,
             "timed_steps": self.timed_steps,
+            "cpu_seconds": self.cpu_seconds,
+            "steps_per_cpu_second": self.step / self.cpu_seconds if self.cpu_seconds > 0 else 0.0,
             "updates": self.updates,
             "network": self.network_kind,
             "device": str(self.agent.device),
