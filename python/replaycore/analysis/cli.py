@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     )
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    command = "replaycore analyze " + " ".join(shlex.quote(a) for a in getattr(args, "argv", []) or [])
+    command = " ".join(["replaycore", "analyze", *(shlex.quote(a) for a in _analyze_arguments(args))])
     studies = []
     total = progress_units(len(args.env), len(args.samplers), config)
     with tqdm(total=total, disable=args.no_progress, unit="step", desc="analyze", file=sys.stderr) as bar:
@@ -130,6 +130,14 @@ def run(args: argparse.Namespace) -> int:
     print((out / "summary.md").read_text())
     print(f"wrote {out}/entropy.csv, {out}/summary.md and figures under {out}/")
     return 0
+
+
+def _analyze_arguments(args: argparse.Namespace) -> list[str]:
+    """The arguments after ``analyze`` on the command line that produced ``args`` (for the record)."""
+    if getattr(args, "argv", None) is not None:  # set by main()
+        return list(args.argv)
+    argv = sys.argv[1:]
+    return argv[argv.index("analyze") + 1 :] if "analyze" in argv else []
 
 
 def main(argv: list[str] | None = None) -> int:
