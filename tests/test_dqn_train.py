@@ -170,3 +170,31 @@ def test_importing_replaycore_does_not_import_torch():
     code = "import sys, replaycore, replaycore.experiments.cli; import replaycore.dqn.config; print('torch' in sys.modules)"
     output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert output.strip() == "False"
+
+
+def test_reward_scale_changes_learning_but_not_the_logged_returns(tmp_path):
+    config = TINY.replace(total_steps=600, learning_starts=400, eval_every=600)
+    train(chain_factory(), "uer", config, out_dir=tmp_path / "one", seed=0)
+    train(chain_factory(), "uer", config.replace(reward_scale=0.5), out_dir=tmp_path / "half", seed=0)
+    one, half = read_csv(tmp_path / "one" / "episodes.csv"), read_csv(tmp_path / "half" / "episodes.csv")
+    before_learning = [r for r in one if int(r["step"]) <= 400]
+    assert before_learning and before_learning == half[:len(before_learning)]
+    assert read_csv(tmp_path / "one" / "metrics.csv")[0]["loss_mean"] != read_csv(tmp_path / "half" / "metrics.csv")[0]["loss_mean"]
+    with pytest.raises(ValueError, match="reward_scale"):
+        TINY.replace(reward_scale=0.0)
+
+
+def test_fixed_layout_runs_evaluate_on_the_training_layout(tmp_path):
+    seeds = []
+    factory = chain_factory()
+
+    def recording_factory(seed):
+        seeds.append(seed)
+        return factory(seed)
+
+    config = TINY.replace(total_steps=1000, fixed_layout=True)
+    train(recording_factory, "uer", config, out_dir=tmp_path / "fixed", seed=0)
+    assert len(seeds) == 3 and len(set(seeds)) == 1  # training env, then two evaluations on its seed
+    seeds.clear()
+    train(recording_factory, "uer", config.replace(fixed_layout=False), out_dir=tmp_path / "random", seed=0)
+    assert len(seeds) == 3 and len(set(seeds)) == 3
