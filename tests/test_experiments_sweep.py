@@ -34,7 +34,8 @@ def test_sweep_of_two_runs_then_resume_skip_and_plot(tmp_path, capsys):
     from replaycore.experiments.protocols import config_for
 
     out = tmp_path / "sweep"
-    args = ["sweep", "--envs", "umaze", "--buffers", "uer,usr", "--seeds", "1", "--out", str(out), *TINY]
+    args = ["sweep", "--envs", "umaze", "--buffers", "uer,usr", "--seeds", "1", "--workers", "1", "--out", str(out),
+            *TINY]
     # Interrupt the usr run after step 300 (checkpoint at 200), as a killed job would leave it.
     config = config_for("cpu", "umaze").with_overrides([a for a in TINY[5::2]]).replace(total_steps=400)
     run_usr = out / "umaze" / "usr" / "seed_0"
@@ -76,8 +77,8 @@ def test_local_backend_with_two_processes(tmp_path):
 
 
 def test_a_failing_run_is_reported_and_the_sweep_goes_on(tmp_path, capsys):
-    args = ["sweep", "--envs", "umaze", "--buffers", "uer", "--seeds", "1", "--out", str(tmp_path), *TINY,
-            "--set", "no_such_field=1"]
+    args = ["sweep", "--envs", "umaze", "--buffers", "uer", "--seeds", "1", "--workers", "1", "--out", str(tmp_path),
+            *TINY, "--set", "no_such_field=1"]
     assert main(args) == 1
     assert "unknown TrainConfig field" in capsys.readouterr().err
 

@@ -80,8 +80,9 @@ def register(subparsers) -> None:
     _add_run_options(sweep)
     sweep.add_argument("--backend", choices=("local", "ray"), default="local",
                        help="local processes (default) or a Ray cluster")
-    sweep.add_argument("--workers", type=_positive_int, default=1,
-                       help="runs at a time (local: processes; ray: tasks in flight) (default: 1)")
+    sweep.add_argument("--workers", type=_positive_int, default=None,
+                       help="runs at a time (local: processes, 1 = one after the other in this process; ray: "
+                       "tasks in flight) (default local: usable CPUs / --threads; ray: as many as Ray schedules)")
     sweep.add_argument("--ray-address", default=None, help="Ray cluster address (default: RAY_ADDRESS or a local one)")
     sweep.add_argument("--dry-run", action="store_true", help="list the runs and their state, run nothing")
     sweep.set_defaults(run=run_sweep)
@@ -168,9 +169,10 @@ def run_sweep(args: argparse.Namespace) -> int:
             print(f"error: {error}", file=sys.stderr)
             return 2
     else:
-        from replaycore.experiments.local_backend import run_local
+        from replaycore.experiments.local_backend import default_workers, run_local
 
-        results = run_local(todo, workers=args.workers, on_result=report)
+        workers = args.workers or default_workers(args.threads)
+        results = run_local(todo, workers=min(workers, max(len(todo), 1)), on_result=report)
     failed = [r for r in results if not r["ok"]]
     for result in failed:
         print(result["traceback"], file=sys.stderr)
