@@ -7,16 +7,16 @@ from pathlib import Path
 
 import numpy as np
 
-from replaycore.buffers.base import ReplayBuffer
+from replaycore.buffers.base import CountKind, ReplayBuffer
 
-KINDS = ("transition", "state", "state_action")
+KINDS: tuple[CountKind, ...] = ("transition", "state", "state_action")
 
 
 def save_replay_counts(path: Path, buffer: ReplayBuffer, step: int) -> None:
     """Writes ``<kind>_counts`` and ``<kind>_keys`` for every kind the buffer tracks, and
     ``step``, to the compressed ``.npz`` ``path`` (atomically). The counts are those of the
     live transitions / keys: how often each was sampled since it entered the buffer."""
-    arrays: dict[str, np.ndarray] = {"step": np.int64(step)}
+    arrays: dict[str, np.ndarray] = {"step": np.asarray(step, dtype=np.int64)}
     for kind in KINDS:
         try:
             arrays[f"{kind}_counts"] = np.asarray(buffer.replay_counts(kind))
@@ -26,5 +26,5 @@ def save_replay_counts(path: Path, buffer: ReplayBuffer, step: int) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(str(path) + ".tmp.npz")
-    np.savez_compressed(tmp, **arrays)
+    np.savez_compressed(tmp, **arrays)  # type: ignore[arg-type]
     tmp.replace(path)

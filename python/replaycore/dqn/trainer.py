@@ -46,6 +46,11 @@ METRIC_COLUMNS = ("step", "eval_return", "eval_return_min", "eval_return_max", "
 EPISODE_COLUMNS = ("step", "episode", "return", "length")
 RECENT_EPISODES = 100  # train_return_mean averages the last this many training episodes
 
+# The loop's scalar state, saved in every checkpoint and restored from it.
+_SAVED_COUNTERS = ("step", "updates", "episodes", "eval_count", "episode_return", "episode_length", "loss_sum",
+                   "loss_count", "learn_from", "last_eval_return", "loop_seconds", "buffer_seconds", "timed_steps",
+                   "cpu_seconds")
+
 # Stream tags for derived seeds (arbitrary distinct constants).
 _TORCH, _ACTIONS, _BUFFER, _ENV, _EVAL = range(5)
 
@@ -147,7 +152,8 @@ class _TrainingLoop:
         self.obs_dtype = storage_dtype(space)
         n_actions = int(self.env.action_space.n)
         torch.manual_seed(derived_seed(seed, _TORCH))
-        network = make_network(config.network, self.obs_shape, n_actions, input_scale=config.input_scale or input_scale(space),
+        scale = config.input_scale if config.input_scale is not None else input_scale(space)
+        network = make_network(config.network, self.obs_shape, n_actions, input_scale=scale,
                                hidden_size=config.hidden_size)
         self.network_kind = choose_network(self.obs_shape) if config.network == "auto" else config.network
         self.agent = DQNAgent(network, n_actions, lr=config.lr, gamma=config.gamma, optimizer=config.optimizer,
@@ -156,7 +162,7 @@ class _TrainingLoop:
         self.rng = np.random.default_rng(derived_seed(seed, _ACTIONS))
         self.epsilon = LinearSchedule(config.eps_start, config.eps_end, config.eps_decay_steps)
         self.beta = LinearSchedule(config.beta_start, config.beta_end, config.total_steps)
-        self.buffer: ReplayBuffer | None = None  # made by start_fresh or restore
+        self.buffer: ReplayBuffer  # made by start_fresh or restore
         self.writer = None
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
@@ -173,7 +179,7 @@ class _TrainingLoop:
         self.loss_count = 0
         self.recent_returns: deque[float] = deque(maxlen=RECENT_EPISODES)
         self.learn_from = config.learning_starts
-        self.obs: np.ndarray | None = None
+        self.obs: np.ndarray  # set by start_fresh or restore
         self.last_eval_return: float | None = None
         # Timing (saved too, so speed.json covers the whole run).
         self.loop_seconds = 0.0
@@ -182,8 +188,7 @@ class _TrainingLoop:
         # CPU time of this process over the whole run, evaluations and checkpoints included:
         # the cost of a run on one core whatever else loads the machine (wall time does not).
         self.cpu_seconds = 0.0
-        self.metrics: CsvLog | None = None
-        self.episode_log: CsvLog | None = None
+        self.logs: list[CsvLog] = []  # opened by start_fresh or restore: metrics.csv, episodes.csv
 
     # -- setup ----------------------------------------------------------------------------
     def _new_buffer(self, seed: int) -> ReplayBuffer:
@@ -194,6 +199,7 @@ class _TrainingLoop:
     def _open_logs(self) -> None:
         self.metrics = CsvLog(self.out / "metrics.csv", METRIC_COLUMNS)
         self.episode_log = CsvLog(self.out / "episodes.csv", EPISODE_COLUMNS)
+        self.logs = [self.metrics, self.episode_log]
 
     def start_fresh(self) -> None:
         for name in ("metrics.csv", "episodes.csv"):
@@ -209,9 +215,7 @@ class _TrainingLoop:
         self.agent.load_state_dict(state["agent"])
         self.rng.bit_generator.state = state["numpy_rng"]
         torch.set_rng_state(state["torch_rng"])
-        for name in ("step", "updates", "episodes", "eval_count", "episode_return", "episode_length", "loss_sum",
-                     "loss_count", "learn_from", "last_eval_return", "loop_seconds", "buffer_seconds",
-                     "timed_steps", "cpu_seconds"):
+        for name in _SAVED_COUNTERS:
             setattr(self, name, state[name])
         self.recent_returns = deque(state["recent_returns"], maxlen=RECENT_EPISODES)
         if state["env"] is not None:
@@ -245,9 +249,8 @@ class _TrainingLoop:
         self._open_logs()
 
     def close(self) -> None:
-        for log in (self.metrics, self.episode_log):
-            if log is not None:
-                log.close()
+        for log in self.logs:
+            log.close()
         if self.writer is not None:
             self.writer.close()
         self.env.close()
@@ -283,7 +286,7 @@ class _TrainingLoop:
             if step >= self.learn_from and step % config.train_every == 0 and len(self.buffer) >= config.batch_size:
                 t0 = clock()
                 if has_beta:
-                    self.buffer.beta = self.beta(step)
+                    self.buffer.beta = self.beta(step)  # type: ignore[attr-defined]  # PER and TER
                 batch = self.buffer.sample(config.batch_size)
                 segment_buffer_seconds += clock() - t0
                 result = self.agent.update(batch)
@@ -386,9 +389,7 @@ class _TrainingLoop:
             "recent_returns": list(self.recent_returns),
             "buffer_total_added": buffer_total_added,
         }
-        for name in ("step", "updates", "episodes", "eval_count", "episode_return", "episode_length", "loss_sum",
-                     "loss_count", "learn_from", "last_eval_return", "loop_seconds", "buffer_seconds",
-                     "timed_steps", "cpu_seconds"):
+        for name in _SAVED_COUNTERS:
             state[name] = getattr(self, name)
         checkpoint.save_state(self.out, state)
 
@@ -401,7 +402,7 @@ class _TrainingLoop:
     def _finish(self) -> RunResult:
         save_replay_counts(self.out / "replay_counts" / "final.npz", self.buffer, self.step)
         torch.save(self.agent.online.state_dict(), self.out / "model.pt")
-        speed = {
+        speed: dict[str, Any] = {
             "steps_per_second": self._steps_per_second(),
             "buffer_share": self._buffer_share(),
             "loop_seconds": self.loop_seconds,
