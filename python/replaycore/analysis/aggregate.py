@@ -3,7 +3,8 @@
 ``python -m replaycore.analysis.aggregate --out DIR RUN_DIR [RUN_DIR ...]`` reads each run's
 ``entropy.csv`` and ``propagation.csv`` and writes ``DIR/entropy_seeds.csv`` (columns
 ``env,sampler,kind,runs,mean,min,max`` of the normalised entropy) and
-``DIR/summary_seeds.md``: per environment, the mean and [min, max] over runs of the
+``DIR/summary_seeds.md``: a table of the normalised state entropy (environments by
+samplers), then per environment the mean and [min, max] over runs of the
 normalised state / state-action / transition entropy and of the final value error and goal
 rate. Rows are kept in the order of the first run.
 """
@@ -38,6 +39,8 @@ def collect(run_dirs: list[Path]):
                 env_order.append(row["env"])
             if row["sampler"] not in samplers[row["env"]]:
                 samplers[row["env"]].append(row["sampler"])
+        for row in _read(run / "datasets.csv"):
+            entropy[(row["env"], "buffer contents", "state")].append(float(row["data_state_normalized_entropy"]))
         last: dict[tuple[str, str], dict[str, str]] = {}
         for row in _read(run / "propagation.csv"):
             last[(row["env"], row["sampler"])] = row  # rows are in batch order
@@ -65,8 +68,17 @@ def write(run_dirs: list[Path], out: Path) -> tuple[Path, Path]:
         writer = csv.writer(handle)
         writer.writerow(["env", "sampler", "kind", "runs", "mean", "min", "max"])
         for (env, sampler, kind), values in entropy.items():
+            if sampler == "buffer contents":
+                continue
             writer.writerow([env, sampler, kind, len(values), f"{sum(values) / len(values):.6f}", f"{min(values):.6f}", f"{max(values):.6f}"])
     lines = [f"Mean [min, max] over {len(run_dirs)} runs: " + ", ".join(f"`{p}`" for p in run_dirs), ""]
+    # Headline: normalised state-sampling entropy, environments by samplers.
+    all_samplers = ["buffer contents", *dict.fromkeys(s for env in env_order for s in samplers[env])]
+    lines += ["Normalised state-sampling entropy H / log n ("buffer contents": the data's own state distribution, eq. 4.25):", "",
+              "| env | " + " | ".join(all_samplers) + " |", "|---|" + "---|" * len(all_samplers)]
+    for env in env_order:
+        lines.append(f"| {env} | " + " | ".join(_cell(entropy.get((env, s, "state"))) for s in all_samplers) + " |")
+    lines.append("")
     for env in env_order:
         lines += [f"### {env}", "", "| sampler | S | SA | T | final value err. | final goal rate |", "|---|---|---|---|---|---|"]
         for sampler in samplers[env]:
