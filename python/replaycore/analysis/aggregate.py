@@ -74,7 +74,7 @@ def write(run_dirs: list[Path], out: Path) -> tuple[Path, Path]:
     lines = [f"Mean [min, max] over {len(run_dirs)} runs: " + ", ".join(f"`{p}`" for p in run_dirs), ""]
     # Headline: normalised state-sampling entropy, environments by samplers.
     all_samplers = ["buffer contents", *dict.fromkeys(s for env in env_order for s in samplers[env])]
-    lines += ["Normalised state-sampling entropy H / log n ("buffer contents": the data's own state distribution, eq. 4.25):", "",
+    lines += ["Normalised state-sampling entropy H / log n (*buffer contents*: the data's own state distribution, eq. 4.25):", "",
               "| env | " + " | ".join(all_samplers) + " |", "|---|" + "---|" * len(all_samplers)]
     for env in env_order:
         lines.append(f"| {env} | " + " | ".join(_cell(entropy.get((env, s, "state"))) for s in all_samplers) + " |")
