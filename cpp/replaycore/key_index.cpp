@@ -1,6 +1,10 @@
 #include "key_index.hpp"
 
+#include <algorithm>
+
 #include <stdexcept>
+
+#include "prefetch.hpp"
 
 namespace replaycore {
 
@@ -68,6 +72,24 @@ int64_t KeyIndex::draw_slot(Rng& rng) const {
   const int32_t id = dense_[static_cast<size_t>(rng.below(dense_.size()))];
   return draw_slot_in(id, rng);
 }
+
+void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots) const {
+  constexpr int64_t kChunk = 32;
+  const int32_t* picked[kChunk];
+  for (int64_t start = 0; start < count; start += kChunk) {
+    const int64_t n = std::min(count - start, kChunk);
+    // Draw in draw_slot()'s order (key, then position); request each picked entry.
+    for (int64_t i = 0; i < n; ++i) {
+      const int32_t id = dense_[static_cast<size_t>(rng.below(dense_.size()))];
+      const auto& bucket_slots = buckets_[static_cast<size_t>(id)].slots;
+      picked[i] = bucket_slots.data() + rng.below(bucket_slots.size());
+      prefetch(picked[i]);
+    }
+    for (int64_t i = 0; i < n; ++i) slots[start + i] = *picked[i];
+  }
+}
+
+void KeyIndex::prefetch_slot(int64_t slot) const { prefetch(&bucket_of_slot_[static_cast<size_t>(slot)]); }
 
 int64_t KeyIndex::draw_slot_in(int32_t bucket, Rng& rng) const {
   const auto& slots = buckets_[static_cast<size_t>(bucket)].slots;

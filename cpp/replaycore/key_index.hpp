@@ -39,6 +39,9 @@ class KeyIndex {
 
   // Uniform key, then a uniform slot of that key. Requires num_keys() > 0.
   int64_t draw_slot(Rng& rng) const;
+  // `count` independent draw_slot() calls (the same RNG stream and results), with the slot
+  // reads of a chunk overlapped: O(count).
+  void draw_slots(Rng& rng, int64_t count, int64_t* slots) const;
   // Uniform slot among those of one bucket.
   int64_t draw_slot_in(int32_t bucket, Rng& rng) const;
 
@@ -49,6 +52,8 @@ class KeyIndex {
   const std::vector<int32_t>& slots_of(int32_t bucket) const { return buckets_[static_cast<size_t>(bucket)].slots; }
 
   void record_replay(int64_t slot) { ++buckets_[static_cast<size_t>(bucket_of_slot(slot))].replays; }
+  // Hints the cache line record_replay(slot) reads first.
+  void prefetch_slot(int64_t slot) const;
   // One entry per present key, in dense order.
   void copy_keys(uint64_t* out) const;
   void copy_replay_counts(int64_t* out) const;

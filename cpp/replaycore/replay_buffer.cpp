@@ -6,6 +6,7 @@
 
 #include "exact_hash.hpp"
 #include "hashing.hpp"
+#include "prefetch.hpp"
 #include "random_projection.hpp"
 
 namespace replaycore {
@@ -136,12 +137,18 @@ void ReplayBuffer::draw_prioritized(int64_t count, uint64_t* ids, float* weights
   // Stratified: one draw in each of `count` equal slices of the total mass.
   const double total = tree_->total();
   const double slice = total / static_cast<double>(count);
-  // w_i = (N P(i))^-beta / max_j (N P(j))^-beta = (p_i^alpha / min_j p_j^alpha)^-beta.
-  const double min_leaf = tree_->min();
+  mass_scratch_.resize(static_cast<size_t>(count));
+  slot_scratch_.resize(static_cast<size_t>(count));
   for (int64_t i = 0; i < count; ++i) {
     double mass = (static_cast<double>(i) + rng_.uniform()) * slice;
     if (mass >= total) mass = std::nextafter(total, 0.0);
-    const int64_t slot = tree_->find_prefix(mass);
+    mass_scratch_[static_cast<size_t>(i)] = mass;
+  }
+  tree_->find_prefix_batch(mass_scratch_.data(), count, slot_scratch_.data());
+  // w_i = (N P(i))^-beta / max_j (N P(j))^-beta = (p_i^alpha / min_j p_j^alpha)^-beta.
+  const double min_leaf = tree_->min();
+  for (int64_t i = 0; i < count; ++i) {
+    const int64_t slot = slot_scratch_[static_cast<size_t>(i)];
     ids[i] = ring_.id_of_slot(slot);
     weights[i] = static_cast<float>(std::pow(tree_->get(slot) / min_leaf, -config_.beta));
   }
@@ -154,8 +161,10 @@ void ReplayBuffer::draw(int64_t count, uint64_t* ids, float* weights) {
     case SamplerKind::uniform_state:
     case SamplerKind::uniform_state_action: {
       const KeyIndex& index = config_.sampler == SamplerKind::uniform_state ? *states_ : *state_actions_;
+      slot_scratch_.resize(static_cast<size_t>(count));
+      index.draw_slots(rng_, count, slot_scratch_.data());
       for (int64_t i = 0; i < count; ++i) {
-        ids[i] = ring_.id_of_slot(index.draw_slot(rng_));
+        ids[i] = ring_.id_of_slot(slot_scratch_[static_cast<size_t>(i)]);
         weights[i] = 1.0f;
       }
       return;
@@ -197,8 +206,17 @@ void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
   Lock lock(mutex_);
   if (ring_.size() == 0) throw std::invalid_argument("cannot sample from an empty buffer; add transitions first");
   draw(count, out.ids, out.weights);
-  record_replays(count, out.ids);
+  // Request the counters record_replays() increments, so their misses overlap the gather's.
+  for (int64_t i = 0; i < count; ++i) {
+    const int64_t slot = ring_.slot_of(out.ids[i]);
+    prefetch_for_write(&transition_replays_[static_cast<size_t>(slot)]);
+    if (states_) {
+      states_->prefetch_slot(slot);
+      state_actions_->prefetch_slot(slot);
+    }
+  }
   ring_.gather(out.ids, count, out.obs, out.next_obs, out.actions, out.rewards, out.terminated, nullptr);
+  record_replays(count, out.ids);
 }
 
 void ReplayBuffer::read(int64_t count, const uint64_t* ids, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
@@ -229,6 +247,7 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const d
     }
   }
   if (!tree_) return;
+  for (int64_t i = 0; i < count; ++i) tree_->prefetch_path(ring_.slot_of(ids[i]));
   for (int64_t i = 0; i < count; ++i) {
     const int64_t slot = ring_.slot_of(ids[i]);
     const double priority = std::fabs(td_errors[i]) + config_.eps;

@@ -4,6 +4,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "prefetch.hpp"
+
 namespace replaycore {
 
 namespace {
@@ -53,6 +55,43 @@ int64_t SumTree::find_prefix(double mass) const {
     }
   }
   return static_cast<int64_t>(node) - leaves_;
+}
+
+void SumTree::find_prefix_batch(const double* masses, int64_t count, int64_t* leaves) const {
+  constexpr int64_t kChunk = 32;
+  size_t node[kChunk];
+  double mass[kChunk];
+  const size_t first_leaf = static_cast<size_t>(leaves_);
+  for (int64_t start = 0; start < count; start += kChunk) {
+    const int64_t n = std::min(count - start, kChunk);
+    for (int64_t i = 0; i < n; ++i) {
+      node[i] = 1;
+      mass[i] = masses[start + i];
+    }
+    // The tree is complete, so every descent of a chunk is at the same depth.
+    while (node[0] < first_leaf) {
+      for (int64_t i = 0; i < n; ++i) {
+        const size_t left = 2 * node[i];
+        const double left_sum = sum_[left];
+        if (mass[i] >= left_sum && sum_[left + 1] > 0.0) {  // exactly find_prefix's step
+          mass[i] -= left_sum;
+          node[i] = left + 1;
+        } else {
+          node[i] = left;
+        }
+        if (node[i] < first_leaf) prefetch(&sum_[2 * node[i]]);
+      }
+    }
+    for (int64_t i = 0; i < n; ++i) leaves[start + i] = static_cast<int64_t>(node[i]) - leaves_;
+  }
+}
+
+void SumTree::prefetch_path(int64_t index) const {
+  // The top 1,024 nodes of both trees (16 KiB) stay cached; request the levels below.
+  for (size_t node = static_cast<size_t>(leaves_ + index); node >= 1024; node /= 2) {
+    prefetch(&sum_[node]);
+    prefetch(&min_[node]);
+  }
 }
 
 }  // namespace replaycore

@@ -23,6 +23,11 @@ class SumTree {
   // The leaf i whose cumulative range [prefix(i), prefix(i) + value(i)) contains `mass`,
   // 0 <= mass < total(); never returns a zero-valued leaf while total() > 0.
   int64_t find_prefix(double mass) const;
+  // find_prefix for each of `count` masses (the same results), descending all of a chunk
+  // level by level so that their node reads overlap: O(count log n).
+  void find_prefix_batch(const double* masses, int64_t count, int64_t* leaves) const;
+  // Hints the nodes set(index) will write (the lower levels of its leaf-to-root path).
+  void prefetch_path(int64_t index) const;
   int64_t capacity() const { return capacity_; }
 
  private:

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "prefetch.hpp"
+
 namespace replaycore {
 
 TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs)
@@ -99,18 +101,38 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   return id;
 }
 
+void TransitionRing::prefetch_slot(uint64_t id) const {
+  const size_t slot = static_cast<size_t>(slot_of(id));
+  prefetch(&next_frame_[slot]);
+  prefetch(&actions_[slot]);
+  prefetch(&rewards_[slot]);
+  prefetch(&terminated_[slot]);
+  prefetch_range(obs_frame(id), static_cast<size_t>(frame_bytes_));
+}
+
 void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
                             float* rewards, bool* terminated, bool* truncated) const {
   const size_t bytes = static_cast<size_t>(frame_bytes_);
-  for (int64_t i = 0; i < count; ++i) {
-    const uint64_t id = ids[i];
-    const size_t slot = static_cast<size_t>(slot_of(id));
-    if (obs) std::memcpy(obs + static_cast<size_t>(i) * bytes, obs_frame(id), bytes);
-    if (next_obs) std::memcpy(next_obs + static_cast<size_t>(i) * bytes, frame_ptr(next_frame_[slot]), bytes);
-    if (actions) actions[i] = actions_[slot];
-    if (rewards) rewards[i] = rewards_[slot];
-    if (terminated) terminated[i] = terminated_[slot] != 0;
-    if (truncated) truncated[i] = truncated_[slot] != 0;
+  // Random ids miss the cache: in chunks, first request every line a chunk needs (per-slot
+  // columns and obs frames, then the next_obs frames their column points to), then copy, so
+  // the misses overlap. The chunk's lines (16 x 2 frames) stay within L1/L2.
+  constexpr int64_t kChunk = 16;
+  for (int64_t start = 0; start < count; start += kChunk) {
+    const int64_t end = std::min(count, start + kChunk);
+    for (int64_t i = start; i < end; ++i) prefetch_slot(ids[i]);
+    if (next_obs) {
+      for (int64_t i = start; i < end; ++i) prefetch_range(next_obs_frame(ids[i]), bytes);
+    }
+    for (int64_t i = start; i < end; ++i) {
+      const uint64_t id = ids[i];
+      const size_t slot = static_cast<size_t>(slot_of(id));
+      if (obs) std::memcpy(obs + static_cast<size_t>(i) * bytes, obs_frame(id), bytes);
+      if (next_obs) std::memcpy(next_obs + static_cast<size_t>(i) * bytes, frame_ptr(next_frame_[slot]), bytes);
+      if (actions) actions[i] = actions_[slot];
+      if (rewards) rewards[i] = rewards_[slot];
+      if (terminated) terminated[i] = terminated_[slot] != 0;
+      if (truncated) truncated[i] = truncated_[slot] != 0;
+    }
   }
 }
 

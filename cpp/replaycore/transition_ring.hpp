@@ -44,8 +44,12 @@ class TransitionRing {
                   bool truncated, bool* obs_shared = nullptr);
 
   // Copies the given live transitions into c-contiguous outputs (any pointer may be null).
+  // O(count * frame bytes); the cache misses of a chunk of ids are overlapped by prefetching.
   void gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions, float* rewards,
               bool* terminated, bool* truncated) const;
+
+  // Hints the cache lines that gather() reads first for a live id (its columns, its obs frame).
+  void prefetch_slot(uint64_t id) const;
 
   const uint8_t* obs_frame(uint64_t id) const;
   const uint8_t* next_obs_frame(uint64_t id) const;

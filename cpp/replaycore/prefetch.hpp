@@ -1,0 +1,33 @@
+#pragma once
+// Software prefetch hints. A hint never changes results; it lets the independent cache
+// misses of one batch (random frames, per-slot columns, tree nodes) overlap instead of being
+// paid one after another. No-ops on compilers without __builtin_prefetch.
+#include <cstddef>
+#include <cstdint>
+
+namespace replaycore {
+
+inline void prefetch(const void* address) {
+#if defined(__GNUC__) || defined(__clang__)
+  __builtin_prefetch(address, 0, 3);
+#else
+  (void)address;
+#endif
+}
+
+inline void prefetch_for_write(const void* address) {
+#if defined(__GNUC__) || defined(__clang__)
+  __builtin_prefetch(address, 1, 3);
+#else
+  (void)address;
+#endif
+}
+
+// Every cache line of [data, data + bytes). O(bytes / 64).
+inline void prefetch_range(const void* data, size_t bytes) {
+  const uintptr_t begin = reinterpret_cast<uintptr_t>(data) & ~static_cast<uintptr_t>(63);
+  const uintptr_t end = reinterpret_cast<uintptr_t>(data) + bytes;
+  for (uintptr_t line = begin; line < end; line += 64) prefetch(reinterpret_cast<const void*>(line));
+}
+
+}  // namespace replaycore
