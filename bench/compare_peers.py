@@ -222,16 +222,17 @@ def scaling(args):
 # -- memory --------------------------------------------------------------------------------
 def rss_child(layout: str, n: int) -> dict:
     """Runs in a subprocess: builds and fills one buffer of n reference transitions."""
-    import resource
-
     frames = make_frames()
 
-    def rss_now():
-        with open("/proc/self/status") as status:
-            for line in status:
-                if line.startswith("VmRSS:"):
+    def status(field):  # VmRSS (now) or VmHWM (peak since exec; ru_maxrss survives exec)
+        with open("/proc/self/status") as lines:
+            for line in lines:
+                if line.startswith(field + ":"):
                     return int(line.split()[1]) * 1024
         return 0
+
+    def rss_now():
+        return status("VmRSS")
 
     if layout.startswith("sb3"):
         from peers import SB3
@@ -245,7 +246,7 @@ def rss_child(layout: str, n: int) -> dict:
         kind, _, option = layout.partition("-")
         adapter = Replaycore(kind, n, **({"track_states": False} if option == "notrack" else {}))
     fill(adapter.fill, n, frames)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    peak = status("VmHWM")
     return {"layout": layout, "rss_before": before, "rss_after": rss_now(), "peak_rss": peak}
 
 

@@ -1,33 +1,82 @@
-"""Fixtures for the microbenchmarks: full buffers of the reference workload (workload.py)."""
+"""Fixtures for the microbenchmarks: full buffers of the reference workload (workload.py).
+
+    pytest bench/ --benchmark-only --benchmark-group-by=group,param:capacity
+
+With --benchmark-disable (how CI runs these files, untimed) every buffer is shrunk to
+SMOKE_CAPACITY transitions, so the files only prove that they still run. Set
+REPLAYCORE_BENCH_FULL=1 to keep the real capacities then.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
 
 import numpy as np
 import pytest
-from workload import CAPACITY, DISTINCT_STATES, OBS_SHAPE
 
-import replaycore as rc
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from peers import Replaycore  # noqa: E402
+from workload import INDEX_OBS_SHAPE, OBS_SHAPE, Stream, fill, make_frames  # noqa: E402
+
+import replaycore as rc  # noqa: E402
+
+SMOKE_CAPACITY = 2_000
+KINDS = sorted(rc.BUFFERS)
+
+
+def real_capacity(config, capacity: int) -> int:
+    if config.getoption("benchmark_disable", False) and not os.environ.get("REPLAYCORE_BENCH_FULL"):
+        return min(capacity, SMOKE_CAPACITY)
+    return capacity
 
 
 @pytest.fixture(scope="session")
 def frames():
-    return np.random.default_rng(0).integers(0, 256, size=(DISTINCT_STATES, *OBS_SHAPE), dtype=np.uint8)
+    return make_frames()
 
 
-def fill(buffer, frames, n, seed=1):
-    rng = np.random.default_rng(seed)
-    chunk = 10_000
-    for start in range(0, n, chunk):
-        states = rng.integers(0, len(frames), size=chunk + 1)
-        buffer.add_batch(
-            frames[states[:-1]],
-            rng.integers(0, 3, size=chunk),
-            rng.normal(size=chunk).astype(np.float32),
-            frames[states[1:]],
-            rng.random(chunk) < 0.01,
-        )
+@pytest.fixture(scope="session")
+def index_frames():
+    return make_frames(INDEX_OBS_SHAPE)
 
 
-@pytest.fixture(scope="session", params=sorted(rc.BUFFERS))
-def full_buffer(request, frames):
-    buffer = rc.make_buffer(request.param, capacity=CAPACITY, obs_shape=OBS_SHAPE, seed=0)
-    fill(buffer, frames, CAPACITY)
-    return request.param, buffer
+@pytest.fixture(scope="session")
+def stream_chunk(frames):
+    """8,000 transitions that continue a stream (for steady-state adds)."""
+    return Stream(frames, seed=2).chunk(8_000)
+
+
+def _full(request, kind, capacity, frames, obs_shape):
+    n = real_capacity(request.config, capacity)
+    adapter = Replaycore(kind, n, obs_shape=obs_shape)
+    fill(adapter.fill, n, frames, chunk=100_000)
+    return adapter
+
+
+@pytest.fixture(scope="session", params=[100_000, 1_000_000], ids=["1e5", "1e6"])
+def capacity(request):
+    return request.param
+
+
+@pytest.fixture(scope="session", params=KINDS)
+def full_buffer(request, capacity, frames):
+    """(kind, adapter) of a buffer filled to capacity with reference observations."""
+    return request.param, _full(request, request.param, capacity, frames, OBS_SHAPE)
+
+
+@pytest.fixture(scope="session", params=[100_000, 10_000_000], ids=["1e5", "1e7"])
+def index_capacity(request):
+    return request.param
+
+
+@pytest.fixture(scope="session", params=["uer", "per", "usr", "usar", "ter"])
+def index_buffer(request, index_capacity, index_frames):
+    """(kind, adapter) of a full buffer of 16-byte observations: the index structures alone."""
+    return request.param, _full(request, request.param, index_capacity, index_frames, INDEX_OBS_SHAPE)
+
+
+@pytest.fixture(scope="session")
+def td_errors():
+    return np.random.default_rng(0).random(32)

@@ -1,38 +1,38 @@
-"""Microbenchmarks of the buffer operations on the reference workload.
+"""Microbenchmarks of every buffer's operations on the reference workload, at capacities
+1e5 and 1e6 (conftest.py). Adds are steady-state: the buffer is full, so each one evicts.
 
-Run: pytest bench/ --benchmark-only --benchmark-group-by=func
+    pytest bench/test_bench_buffers.py --benchmark-only --benchmark-group-by=func,param:capacity
 """
 
-import numpy as np
+import itertools
 
-from workload import OBS_SHAPE
-
-
-def test_add_one(benchmark, full_buffer, frames):
-    _, buffer = full_buffer
-    obs, next_obs = frames[0], frames[1]
-    benchmark(buffer.add, obs, 1, 0.0, next_obs, False)
+from workload import BATCH, OBS_SHAPE
 
 
-def test_add_batch_of_8(benchmark, full_buffer, frames):
-    _, buffer = full_buffer
-    obs, next_obs = frames[:8], frames[8:16]
-    action, reward, done = np.ones(8, np.int64), np.zeros(8, np.float32), np.zeros(8, bool)
-    benchmark(buffer.add_batch, obs, action, reward, next_obs, done)
+def cycle_calls(fn, arg_list):
+    """A zero-argument callable that calls fn(*args) with the next argument tuple each time."""
+    args = itertools.cycle(arg_list)
+    return lambda: fn(*next(args))
+
+
+def test_add_one(benchmark, full_buffer, stream_chunk):
+    _, adapter = full_buffer
+    benchmark(cycle_calls(adapter.add, adapter.add_args(stream_chunk)))
+
+
+def test_add_batch_of_8(benchmark, full_buffer, stream_chunk):
+    _, adapter = full_buffer
+    benchmark(cycle_calls(adapter.add_batch, adapter.batch_args(stream_chunk, 8)))
 
 
 def test_sample_32(benchmark, full_buffer):
-    _, buffer = full_buffer
-    batch = benchmark(buffer.sample, 32)
-    assert batch.obs.shape == (32, *OBS_SHAPE)
+    _, adapter = full_buffer
+    batch = benchmark(adapter.sample)
+    assert batch.obs.shape == (BATCH, *OBS_SHAPE)
+    assert batch.next_obs.shape == (BATCH, *OBS_SHAPE)
 
 
-def test_sample_32_and_update_priorities(benchmark, full_buffer):
-    _, buffer = full_buffer
-    td = np.random.default_rng(0).random(32)
-
-    def step():
-        batch = buffer.sample(32)
-        buffer.update_priorities(batch.index, td)
-
-    benchmark(step)
+def test_sample_32_and_update_priorities(benchmark, full_buffer, td_errors):
+    # Every buffer accepts update_priorities; for PER (and TER's mixed part) it is the real cost.
+    _, adapter = full_buffer
+    benchmark(adapter.sample_and_update, td_errors)
