@@ -123,14 +123,8 @@ def _umaze_cell_keys(env, encoder) -> dict[tuple[int, int], int] | None:
     base = env.unwrapped
     if not isinstance(base, UMazeEnv):
         return None
-    saved = base.agent
     cells = base.floor_cells
-    observations = []
-    for cell in cells:
-        base.agent = cell
-        observations.append(base._observation())
-    base.agent = saved
-    keys = encoder.encode(np.stack(observations))
+    keys = encoder.encode(np.stack([base.observation_at(cell) for cell in cells]))
     return {cell: int(key) for cell, key in zip(cells, keys)}
 
 

@@ -112,16 +112,22 @@ class UMazeEnv(gym.Env):
         """Every cell the agent can stand on, row-major."""
         return [tuple(int(v) for v in rc) for rc in np.argwhere(self.grid != WALL)]
 
-    def _cells_with_agent(self) -> np.ndarray:
+    def _cells_with_agent(self, agent: tuple[int, int]) -> np.ndarray:
         cells = self.grid.copy()
-        cells[self.agent] = AGENT
+        cells[agent] = AGENT
         return cells
 
-    def _observation(self) -> np.ndarray:
-        cells = self._cells_with_agent()
+    def observation_at(self, cell: tuple[int, int]) -> np.ndarray:
+        """The observation with the agent on ``cell`` (a floor cell), without changing the env."""
+        if not (0 <= cell[0] < self.grid.shape[0] and 0 <= cell[1] < self.grid.shape[1]) or self.grid[cell] == WALL:
+            raise ValueError(f"cell: expected a floor cell of the {self.grid.shape} grid, got {cell}")
+        cells = self._cells_with_agent(cell)
         if self.observation_mode == "symbolic":
             return cells[:, :, None]
         return COLOURS[cells[np.ix_(self._pixel_rows, self._pixel_cols)]]
+
+    def _observation(self) -> np.ndarray:
+        return self.observation_at(self.agent)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -143,5 +149,5 @@ class UMazeEnv(gym.Env):
 
     def render(self):
         if self.render_mode == "rgb_array":
-            return COLOURS[self._cells_with_agent()]
+            return COLOURS[self._cells_with_agent(self.agent)]
         return None
