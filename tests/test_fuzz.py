@@ -42,11 +42,9 @@ def state(buffer):
 
 def call_checked(buffer, method, *args):
     before = state(buffer)
-    # A batch too large to allocate is numpy's MemoryError, raised before the core is called.
-    expected = (ValueError, TypeError, MemoryError) if method == "sample" else (ValueError, TypeError)
     try:
         getattr(buffer, method)(*args)
-    except expected:
+    except (ValueError, TypeError):
         assert state(buffer) == before
         return False
     return True

@@ -77,6 +77,12 @@ an observation arrived in. seed=None draws a random seed.
             return out;
           },
           "The (dim, features) projection matrix; empty until the encoder is bound.")
+      .def(py::pickle(
+          [](const RandomProjection& self) { return py::make_tuple(self.dim(), self.decimals(), self.seed()); },
+          [](const py::tuple& state) {  // the matrix is a function of (dim, decimals, seed)
+            return std::make_shared<RandomProjection>(state[0].cast<int>(), state[1].cast<int>(),
+                                                      state[2].cast<uint64_t>());
+          }))
       .def("__repr__", [](const RandomProjection& self) {
         return "RandomProjection(dim=" + std::to_string(self.dim()) + ", decimals=" +
                std::to_string(self.decimals()) + ", seed=" + std::to_string(self.seed()) + ")";
@@ -86,6 +92,8 @@ an observation arrived in. seed=None draws a random seed.
 Exact state keys: a 64-bit hash of the observation's bytes. For discrete observations.
 )doc")
       .def(py::init<>())
+      .def(py::pickle([](const ExactHash&) { return py::tuple(); },
+                      [](const py::tuple&) { return std::make_shared<ExactHash>(); }))
       .def("__repr__", [](const ExactHash&) { return std::string("ExactHash()"); });
 }
 

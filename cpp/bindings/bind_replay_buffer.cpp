@@ -94,8 +94,11 @@ class PyReplay {
   }
 
   py::tuple sample(int64_t batch_size) {
-    if (batch_size <= 0) {
-      throw py::value_error("batch_size: expected a positive integer, got " + std::to_string(batch_size));
+    // The upper bound keeps a typo from allocating (and then writing) terabytes.
+    constexpr int64_t kMaxBatch = int64_t{1} << 24;
+    if (batch_size <= 0 || batch_size > kMaxBatch) {
+      throw py::value_error("batch_size: expected a positive integer of at most " + std::to_string(kMaxBatch) +
+                            ", got " + std::to_string(batch_size));
     }
     Shape frame_shape{static_cast<py::ssize_t>(batch_size)};
     frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Builds the C++ core with AddressSanitizer + UndefinedBehaviorSanitizer and runs
+#   1. the C++ core tests (cpp/tests/test_core.cpp), and
+#   2. a Python smoke test: the buffer, checkpoint, property and fuzz tests against the
+#      sanitized extension.
+# Any sanitizer report fails the script. Needs: a C++ compiler with libasan, and a Python with
+# numpy, pytest, hypothesis, scipy, pybind11, cmeel-eigen and ninja (the script installs the
+# last three if missing). Usage: bash scripts/sanitize.sh [build-dir]
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+build="${1:-${TMPDIR:-/tmp}/replaycore-sanitize}"
+python -m pip install --quiet pybind11 cmeel-eigen ninja
+
+cmake -S "$repo" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DREPLAYCORE_SANITIZE=ON -DREPLAYCORE_BUILD_TESTS=ON \
+  -Dpybind11_DIR="$(python -m pybind11 --cmakedir)" -DPython_EXECUTABLE="$(command -v python)" >/dev/null
+cmake --build "$build" >/dev/null
+
+# detect_leaks=0: CPython's own allocations are not ours to audit; allocator_may_return_null:
+# the fuzz tests ask numpy for absurd batch sizes and expect its MemoryError, not an abort.
+export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1:allocator_may_return_null=1"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+echo "== C++ core tests (ASan + UBSan)"
+"$build/replaycore_core_tests"
+
+echo "== Python smoke test (ASan + UBSan)"
+package="$build/python"
+rm -rf "$package" && mkdir -p "$package"
+cp -r "$repo/python/replaycore" "$package/"
+rm -f "$package"/replaycore/_core*.so
+cp "$build"/_core*.so "$package/replaycore/"
+cd "$repo"
+# The ASan runtime must come first, and libstdc++ with it, since python itself is C.
+LD_PRELOAD="$(${CXX:-c++} -print-file-name=libasan.so) $(${CXX:-c++} -print-file-name=libstdc++.so)" \
+  PYTHONPATH="$package" \
+  python -m pytest -q -p no:cacheprovider tests/test_api.py tests/test_storage.py tests/test_checkpoint.py \
+  tests/test_topological.py tests/test_properties.py tests/test_fuzz.py tests/test_threads.py \
+  tests/test_uniform.py tests/test_prioritized.py tests/test_uniform_state.py tests/test_encoders.py
+echo "sanitizers: no reports"
