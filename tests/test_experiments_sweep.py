@@ -76,11 +76,25 @@ def test_local_backend_with_two_processes(tmp_path):
     assert all((tmp_path / "umaze" / "per" / f"seed_{s}" / "done.json").exists() for s in (0, 1))
 
 
-def test_a_failing_run_is_reported_and_the_sweep_goes_on(tmp_path, capsys):
-    args = ["sweep", "--envs", "umaze", "--buffers", "uer", "--seeds", "1", "--workers", "1", "--out", str(tmp_path),
-            *TINY, "--set", "no_such_field=1"]
-    assert main(args) == 1
+def test_bad_arguments_fail_before_any_run(tmp_path, capsys):
+    base = ["sweep", "--buffers", "uer", "--seeds", "1", "--workers", "1", "--out", str(tmp_path / "s"), *TINY]
+    assert main([*base, "--envs", "umaze", "--set", "no_such_field=1"]) == 2
     assert "unknown TrainConfig field" in capsys.readouterr().err
+    assert main([*base, "--envs", "pong"]) == 2
+    assert "unknown environment 'pong'" in capsys.readouterr().err
+    assert main(["train", "--env", "breakout", "--buffer", "uer", "--protocol", "cpu-fixed", "--out", str(tmp_path / "t")]) == 2
+    assert "no minatar setting" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists() and not (tmp_path / "t").exists()
+
+
+def test_a_failing_run_is_reported_and_the_sweep_goes_on(tmp_path, capsys):
+    # A PER option for UER is refused by make_buffer inside the run, after the sweep started.
+    args = ["sweep", "--envs", "umaze", "--buffers", "uer,usr", "--seeds", "1", "--workers", "1", "--out",
+            str(tmp_path), *TINY, "--set", 'buffer_options={"uer": {"alpha": 0.5}}']
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert err.count("FAILED") == 1 and "alpha" in err and "1 runs finished, 1 failed" in err
+    assert (tmp_path / "umaze" / "usr" / "seed_0" / "done.json").exists()
 
 
 def test_ray_backend_missing_gives_a_clear_error(tmp_path, monkeypatch, capsys):

@@ -116,9 +116,13 @@ def run_train(args: argparse.Namespace) -> int:
     from replaycore.experiments.protocols import config_for
 
     torch.set_num_threads(args.threads)
-    config = config_for(args.protocol, args.env).with_overrides(args.overrides)
-    if args.steps is not None:
-        config = config.replace(total_steps=args.steps)
+    try:
+        config = config_for(args.protocol, args.env).with_overrides(args.overrides)
+        if args.steps is not None:
+            config = config.replace(total_steps=args.steps)
+    except (ValueError, TypeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     if args.fresh and args.out.exists():
         for name in ("checkpoint", "done.json", "config.json"):
             path = args.out / name
@@ -138,8 +142,12 @@ def run_sweep(args: argparse.Namespace) -> int:
     from replaycore.experiments.protocols import config_for
 
     _check_buffers(args.buffers)
-    for env in args.envs:
-        config_for(args.protocol, env)  # unknown env / family without this protocol: fail before any run
+    try:
+        for env in args.envs:  # unknown env / family without this protocol: fail before any run
+            config_for(args.protocol, env).with_overrides(args.overrides)
+    except (ValueError, TypeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     specs = plan(args.out, args.envs, args.buffers, args.seeds, protocol=args.protocol, steps=args.steps,
                  overrides=args.overrides, device=args.device, threads=args.threads)
     states = {spec: spec.status() for spec in specs}
