@@ -13,6 +13,7 @@ from _toy_envs import chain_factory
 
 from replaycore.dqn import TrainConfig, train
 from replaycore.dqn.metrics import read_csv
+from replaycore.dqn.replay_counts import load_replay_counts
 
 BUFFERS = ("uer", "per", "ter", "usr", "usar")
 
@@ -49,10 +50,12 @@ def test_outputs_of_a_run(tmp_path):
     assert int(episodes[-1]["episode"]) == len(episodes) > 10
     speed = json.loads((tmp_path / "speed.json").read_text())
     assert speed["timed_steps"] == 1234 and 0.0 < speed["buffer_share"] < 1.0
-    counts = np.load(tmp_path / "replay_counts" / "final.npz")
+    step, counts, keys = load_replay_counts(tmp_path / "replay_counts" / "final.npz")
     updates = int(rows[-1]["updates"])
-    # No checkpoints: the counters cover every sampled transition of the run.
-    assert counts["transition_counts"].sum() == updates * config.batch_size
+    # Nothing evicted: the counters cover every sampled transition of the run.
+    assert step == 1234 and set(counts) == {"transition", "state", "state_action"}
+    assert counts["transition"].sum() == counts["state"].sum() == updates * config.batch_size
+    assert len(counts["state"]) == len(keys["state"]) <= 6  # the chain has 6 states
     assert (tmp_path / "done.json").exists() and (tmp_path / "model.pt").exists()
     assert not (tmp_path / "checkpoint").exists()
 

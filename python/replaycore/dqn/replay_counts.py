@@ -28,3 +28,12 @@ def save_replay_counts(path: Path, buffer: ReplayBuffer, step: int) -> None:
     tmp = Path(str(path) + ".tmp.npz")
     np.savez_compressed(tmp, **arrays)  # type: ignore[arg-type]
     tmp.replace(path)
+
+
+def load_replay_counts(path: Path) -> tuple[int, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Reads a file of :func:`save_replay_counts`: ``(step, counts, keys)``, each dict keyed by
+    kind (``"transition"``, ``"state"``, ``"state_action"``, those the buffer tracked)."""
+    with np.load(path) as data:
+        counts = {kind: data[f"{kind}_counts"] for kind in KINDS if f"{kind}_counts" in data.files}
+        keys = {kind: data[f"{kind}_keys"] for kind in KINDS if f"{kind}_keys" in data.files}
+        return int(data["step"]), counts, keys
