@@ -13,6 +13,7 @@ from replaycore import _validation as check
 from replaycore._extension import _core
 from replaycore.batch import Batch, Transitions
 from replaycore.encoders import RandomProjection, StateEncoder
+from replaycore.torch_output import TorchBatch, batch_to_torch  # imports torch only when used
 
 CountKind = Literal["transition", "state", "state_action"]
 
@@ -123,9 +124,15 @@ class ReplayBuffer:
         self._core.add_batch(obs, action, reward, next_obs, terminated, truncated)
 
     # -- sampling -------------------------------------------------------------------------
-    def sample(self, batch_size: int) -> Batch:
-        """Draws ``batch_size`` transitions with this buffer's sampling strategy."""
-        return Batch(*self._core.sample(batch_size))
+    def sample(self, batch_size: int, device: Any = None) -> Batch | TorchBatch:
+        """Draws ``batch_size`` transitions with this buffer's sampling strategy.
+
+        With ``device`` (``"cpu"``, ``"cuda"``, a ``torch.device``) the fields come back as
+        torch tensors on it (:func:`replaycore.torch_output.batch_to_torch`: no copy on the CPU,
+        pinned memory and a non-blocking transfer for CUDA); ``index`` stays numpy.
+        """
+        batch = Batch(*self._core.sample(batch_size))
+        return batch if device is None else batch_to_torch(batch, device)
 
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
         """Sets ``p_i = |td_error_i| + eps`` for the sampled ``index`` (PER and TER's mixed part).
