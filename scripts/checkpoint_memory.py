@@ -39,7 +39,11 @@ def measure(mode: str, transitions: int) -> dict:
         if mode == "file":
             buffer.save(path)
             size = os.path.getsize(path)
-        else:
+        elif mode == "pickle-file":  # how SB3's save_replay_buffer pickles
+            with open(path, "wb") as file:
+                pickle.dump(buffer, file)
+            size = os.path.getsize(path)
+        else:  # pickle.dumps: the returned bytes are themselves one more copy
             size = len(pickle.dumps(buffer))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {"mode": mode, "transitions": transitions, "checkpoint_mib": round(size / 2**20, 1),
@@ -50,12 +54,12 @@ def measure(mode: str, transitions: int) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--transitions", type=int, default=1_000_000)
-    parser.add_argument("--mode", choices=["file", "pickle"], help=argparse.SUPPRESS)
+    parser.add_argument("--mode", choices=["file", "pickle-file", "pickle-dumps"], help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.mode:
         print(json.dumps(measure(args.mode, args.transitions)))
         return 0
-    for mode in ("file", "pickle"):
+    for mode in ("file", "pickle-file", "pickle-dumps"):
         out = subprocess.run([sys.executable, __file__, "--mode", mode, "--transitions", str(args.transitions)],
                              check=True, capture_output=True, text=True).stdout
         print(out.strip())
