@@ -29,7 +29,8 @@ def plot_bands(bands: Sequence[SeedBand], path: str | Path, *, title: str | None
     for panel, env in zip(axes.flat, envs):
         for band in sorted((b for b in bands if b.env == env), key=lambda b: _buffer_rank(b.buffer)):
             color = COLORS.get(band.buffer)
-            label = f"{band.buffer.upper()} ({len(band.seeds)} seeds)"
+            seeds = len(band.seeds)
+            label = f"{band.buffer.upper()} ({seeds} seed{'s' if seeds > 1 else ''})"
             panel.plot(band.steps, band.mean, color=color, label=label)
             panel.fill_between(band.steps, band.low, band.high, color=color, alpha=0.2, linewidth=0)
         panel.set_title(env)
