@@ -1,0 +1,31 @@
+"""Side check for docs/analysis.md: how many replayed transitions end with a TD error of exactly 0.
+
+PYTHONPATH=python python docs/figures/analysis/zero_td_check.py > docs/figures/analysis/zero_td_check.txt
+Replays 50,000 random-exploration transitions for 5,000 batches of 64 with PER and UER into the
+study's tabular learner (as `replaycore analyze`, seed 0), then evaluates the TD error of every
+transition against the final table.
+"""
+
+import numpy as np
+
+from replaycore.analysis.qlearning import TabularQLearner
+from replaycore.analysis.study import StudyConfig, fill_buffer, prepare_env
+
+for env in ["breakout", "asterix", "lava-hard"]:
+    config = StudyConfig(transitions=50_000, batches=5_000)
+    prepared = prepare_env(env, config)
+    mdp, exp = prepared.mdp, prepared.experience
+    for sampler in ["per", "uer"]:
+        buffer = fill_buffer(prepared, sampler, config.seed)
+        learner = TabularQLearner(mdp.seen, config.gamma, config.learning_rate)
+        for b in range(config.batches):
+            if hasattr(buffer, "beta"):
+                buffer.beta = 0.4 + 0.6 * b / (config.batches - 1)
+            index = buffer.sample(config.batch_size).index
+            td = learner.update(mdp.state[index], exp.action[index], exp.reward[index], mdp.next_state[index], exp.terminated[index])
+            buffer.update_priorities(index, td)
+        td_all = exp.reward + config.gamma * ~exp.terminated * learner.state_values(mdp.next_state) - learner.q[mdp.state, exp.action]
+        replayed = buffer.replay_counts("transition") > 0
+        print(f"{env:10s} {sampler}: replayed at least once {replayed.mean():.3f}, "
+              f"|TD| exactly 0 among replayed {(np.abs(td_all[replayed]) < 1e-12).mean():.3f}, "
+              f"transitions with nonzero reward {(exp.reward != 0).mean():.4f}")
