@@ -68,7 +68,10 @@ class PyReplay {
   explicit PyReplay(std::unique_ptr<ReplayBuffer> core)
       : obs_shape_(core->config().obs_shape.begin(), core->config().obs_shape.end()),
         dtype_(core->config().dtype),
-        core_(std::move(core)) {}
+        core_(std::move(core)) {
+    frame_dims_.push_back(0);
+    frame_dims_.insert(frame_dims_.end(), obs_shape_.begin(), obs_shape_.end());
+  }
 
   void add(py::handle obs, int64_t action, double reward, py::handle next_obs, bool terminated, bool truncated) {
     const py::array o = observations(obs, dtype_, obs_shape_, kSingle, "obs");
@@ -100,24 +103,27 @@ class PyReplay {
       throw py::value_error("batch_size: expected a positive integer of at most " + std::to_string(kMaxBatch) +
                             ", got " + std::to_string(batch_size));
     }
-    Shape frame_shape{static_cast<py::ssize_t>(batch_size)};
-    frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());
-    const py::dtype dtype = numpy_dtype(dtype_);
-    py::array obs(dtype, frame_shape);
-    py::array next_obs(dtype, frame_shape);
-    py::array_t<int64_t> actions(batch_size);
-    py::array_t<float> rewards(batch_size);
-    py::array_t<bool> terminated(batch_size);
-    py::array_t<float> weights(batch_size);
-    py::array_t<int64_t> ids(batch_size);
+    // Seven fresh arrays per call: made straight through numpy's C API (no shape vectors).
+    // frame_dims_ is only touched while the GIL is held.
+    frame_dims_[0] = static_cast<py::ssize_t>(batch_size);
+    const int nd = static_cast<int>(frame_dims_.size());
+    const py::ssize_t rows = static_cast<py::ssize_t>(batch_size);
+    const int obs_type = numpy_type_num(dtype_);
+    py::array obs = empty_array(obs_type, nd, frame_dims_.data());
+    py::array next_obs = empty_array(obs_type, nd, frame_dims_.data());
+    py::array actions = empty_array(py::detail::npy_format_descriptor<int64_t>::value, 1, &rows);
+    py::array rewards = empty_array(py::detail::npy_format_descriptor<float>::value, 1, &rows);
+    py::array terminated = empty_array(py::detail::npy_format_descriptor<bool>::value, 1, &rows);
+    py::array weights = empty_array(py::detail::npy_format_descriptor<float>::value, 1, &rows);
+    py::array ids = empty_array(py::detail::npy_format_descriptor<int64_t>::value, 1, &rows);
     SampleOutput out;
-    out.ids = reinterpret_cast<uint64_t*>(ids.mutable_data());
-    out.weights = weights.mutable_data();
-    out.obs = static_cast<uint8_t*>(obs.mutable_data());
-    out.next_obs = static_cast<uint8_t*>(next_obs.mutable_data());
-    out.actions = actions.mutable_data();
-    out.rewards = rewards.mutable_data();
-    out.terminated = terminated.mutable_data();
+    out.ids = static_cast<uint64_t*>(array_data(ids));
+    out.weights = static_cast<float*>(array_data(weights));
+    out.obs = static_cast<uint8_t*>(array_data(obs));
+    out.next_obs = static_cast<uint8_t*>(array_data(next_obs));
+    out.actions = static_cast<int64_t*>(array_data(actions));
+    out.rewards = static_cast<float*>(array_data(rewards));
+    out.terminated = static_cast<bool*>(array_data(terminated));
     {
       py::gil_scoped_release release;
       core_->sample(batch_size, out);
@@ -268,6 +274,7 @@ class PyReplay {
   }
 
   Shape obs_shape_;
+  Shape frame_dims_;  // (batch, *obs_shape) for sample()
   ObsDtype dtype_;
   std::unique_ptr<ReplayBuffer> core_;
 };

@@ -1,5 +1,7 @@
 #include "numpy_inputs.hpp"
 
+#include <cstring>
+
 namespace replaycore::bindings {
 
 std::string shape_str(const Shape& shape) {
@@ -14,6 +16,31 @@ std::string shape_str(const Shape& shape) {
 
 namespace {
 Shape shape_of(const py::array& array) { return Shape(array.shape(), array.shape() + array.ndim()); }
+
+// True for a c-contiguous ndarray of numpy type number `type_num` in native byte order whose
+// shape is `leading` (when >= 0) followed by `shape`. The common case of every input; checking
+// it first costs no allocation. Anything else takes the general (checking, converting) path.
+bool is_exact_array(py::handle value, int type_num, py::ssize_t leading, const py::ssize_t* shape, size_t nd) {
+  if (!py::isinstance<py::array>(value)) return false;
+  const auto* array = py::detail::array_proxy(value.ptr());
+  const auto* descr = py::detail::array_descriptor_proxy(array->descr);
+  static const bool little_endian = [] {
+    const uint16_t one = 1;
+    uint8_t first;
+    std::memcpy(&first, &one, 1);
+    return first == 1;
+  }();
+  if (descr->type_num != type_num || descr->byteorder == (little_endian ? '>' : '<')) return false;
+  if (!(array->flags & py::detail::npy_api::NPY_ARRAY_C_CONTIGUOUS_)) return false;
+  const size_t offset = leading >= 0 ? 1 : 0;
+  if (static_cast<size_t>(array->nd) != nd + offset) return false;
+  if (leading >= 0 && array->dimensions[0] != leading) return false;
+  for (size_t i = 0; i < nd; ++i) {
+    if (array->dimensions[i + offset] != shape[i]) return false;
+  }
+  return true;
+}
+
 
 std::string dtype_str(const py::dtype& dtype) { return py::str(static_cast<const py::object&>(dtype)); }
 
@@ -30,6 +57,9 @@ py::array as_ndarray(py::handle value, const char* name) {
 // Checks the kind ('b', 'i', 'u', 'f') of an array against the allowed ones, then casts.
 template <typename T>
 py::array_t<T> column(py::handle value, py::ssize_t rows, const char* name, const char* kinds, const char* expected) {
+  if (rows >= 0 && is_exact_array(value, py::detail::npy_format_descriptor<T>::value, rows, nullptr, 0)) {
+    return py::reinterpret_borrow<py::array_t<T>>(value);
+  }
   py::array array = as_ndarray(value, name);
   const char kind = array.dtype().kind();
   if (std::string(kinds).find(kind) == std::string::npos) {
@@ -42,6 +72,24 @@ py::array_t<T> column(py::handle value, py::ssize_t rows, const char* name, cons
   return py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(array);
 }
 }  // namespace
+
+int numpy_type_num(ObsDtype dtype) {
+  switch (dtype) {
+    case ObsDtype::uint8: return py::detail::npy_format_descriptor<uint8_t>::value;
+    case ObsDtype::boolean: return py::detail::npy_format_descriptor<bool>::value;
+    case ObsDtype::float32: return py::detail::npy_format_descriptor<float>::value;
+  }
+  return -1;
+}
+
+py::array empty_array(int type_num, int nd, const py::ssize_t* dims) {
+  auto& api = py::detail::npy_api::get();
+  PyObject* descr = api.PyArray_DescrFromType_(type_num);  // a new reference, stolen below
+  if (descr == nullptr) throw py::error_already_set();
+  PyObject* out = api.PyArray_NewFromDescr_(api.PyArray_Type_, descr, nd, dims, nullptr, nullptr, 0, nullptr);
+  if (out == nullptr) throw py::error_already_set();
+  return py::reinterpret_steal<py::array>(out);
+}
 
 py::dtype numpy_dtype(ObsDtype dtype) {
   switch (dtype) {
@@ -60,6 +108,16 @@ ObsDtype obs_dtype_from(const py::dtype& dtype) {
 }
 
 py::array observations(py::handle value, ObsDtype dtype, const Shape& shape, py::ssize_t rows, const char* name) {
+  if (rows != kAnyRows) {
+    if (is_exact_array(value, numpy_type_num(dtype), rows == kSingle ? -1 : rows, shape.data(), shape.size())) {
+      return py::reinterpret_borrow<py::array>(value);
+    }
+  } else if (py::isinstance<py::array>(value) && py::detail::array_proxy(value.ptr())->nd >= 1) {
+    const py::ssize_t leading = py::detail::array_proxy(value.ptr())->dimensions[0];
+    if (is_exact_array(value, numpy_type_num(dtype), leading, shape.data(), shape.size())) {
+      return py::reinterpret_borrow<py::array>(value);
+    }
+  }
   const py::dtype expected_dtype = numpy_dtype(dtype);
   py::array array;
   if (py::isinstance<py::array>(value)) {

@@ -5,16 +5,21 @@
 #include <stdexcept>
 
 #include "prefetch.hpp"
+#include "huge_pages.hpp"
 
 namespace replaycore {
 
-KeyIndex::KeyIndex(int64_t capacity)
-    : bucket_of_slot_(static_cast<size_t>(capacity), kAbsent), pos_in_bucket_(static_cast<size_t>(capacity), 0) {
+KeyIndex::KeyIndex(int64_t capacity) {
   if (capacity <= 0) throw std::invalid_argument("KeyIndex: capacity must be positive");
+  assign_huge(bucket_of_slot_, static_cast<size_t>(capacity), kAbsent);
+  assign_huge(pos_in_bucket_, static_cast<size_t>(capacity), int32_t{0});
 }
 
+static_assert(FlatKeyMap::kEmpty == KeyIndex::kAbsent, "find() returns the map's empty marker");
+
 int32_t KeyIndex::insert(int64_t slot, uint64_t key, bool* created) {
-  auto [it, is_new] = bucket_of_key_.try_emplace(key, kAbsent);
+  bool is_new = false;
+  int32_t& entry = bucket_of_key_.find_or_insert(key, &is_new);
   if (is_new) {
     int32_t id;
     if (!free_buckets_.empty()) {
@@ -29,9 +34,9 @@ int32_t KeyIndex::insert(int64_t slot, uint64_t key, bool* created) {
     bucket.replays = 0;
     bucket.dense_pos = static_cast<int32_t>(dense_.size());
     dense_.push_back(id);
-    it->second = id;
+    entry = id;
   }
-  const int32_t id = it->second;
+  const int32_t id = entry;
   Bucket& bucket = buckets_[static_cast<size_t>(id)];
   pos_in_bucket_[static_cast<size_t>(slot)] = static_cast<int32_t>(bucket.slots.size());
   bucket.slots.push_back(static_cast<int32_t>(slot));
@@ -97,8 +102,7 @@ int64_t KeyIndex::draw_slot_in(int32_t bucket, Rng& rng) const {
 }
 
 int32_t KeyIndex::find(uint64_t key) const {
-  const auto it = bucket_of_key_.find(key);
-  return it == bucket_of_key_.end() ? kAbsent : it->second;
+  return bucket_of_key_.find(key);  // FlatKeyMap::kEmpty == kAbsent
 }
 
 uint64_t KeyIndex::key_at(int64_t dense_position) const {
@@ -149,7 +153,7 @@ void KeyIndex::load(Reader& in) {
   bucket_of_key_.clear();
   for (const int32_t id : dense) {
     if (id < 0 || static_cast<uint64_t>(id) >= n) Reader::fail("a key index refers to a missing bucket");
-    bucket_of_key_[buckets[static_cast<size_t>(id)].key] = id;
+    bucket_of_key_.set(buckets[static_cast<size_t>(id)].key, id);
   }
   buckets_ = std::move(buckets);
   free_buckets_ = std::move(free_buckets);

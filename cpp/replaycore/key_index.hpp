@@ -6,15 +6,17 @@
 //  * a key is present iff its bucket holds at least one slot; dense_ lists exactly the
 //    present keys' buckets, and bucket.dense_pos is the bucket's position there;
 //  * bucket ids are < capacity (there are never more buckets than present slots).
-// insert and erase are O(1) expected (one hash-map operation, swap-removes with back-pointers);
+// insert and erase are O(1) expected (one open-addressing hash-map operation, swap-removes with
+// back-pointers);
 // a uniform draw over keys, then over the slots of that key, is O(1).
 //
 // Used for the USR state index, the USAR state-action index, TER's terminal set and the two
 // levels of TER's reverse graph. Each bucket also carries a replay counter.
 #include <cstdint>
-#include <unordered_map>
 #include <vector>
 
+#include "flat_key_map.hpp"
+#include "prefetch.hpp"
 #include "rng.hpp"
 #include "serialization.hpp"
 
@@ -46,6 +48,8 @@ class KeyIndex {
   int64_t draw_slot_in(int32_t bucket, Rng& rng) const;
 
   int32_t find(uint64_t key) const;  // bucket id, or kAbsent
+  void prefetch_key(uint64_t key) const { bucket_of_key_.prefetch_key(key); }  // hints find(key)
+  void prefetch_bucket(int32_t bucket) const { prefetch(&buckets_[static_cast<size_t>(bucket)]); }
   int32_t bucket_of_slot(int64_t slot) const { return bucket_of_slot_[static_cast<size_t>(slot)]; }
   uint64_t key_of_slot(int64_t slot) const { return buckets_[static_cast<size_t>(bucket_of_slot(slot))].key; }
   uint64_t key_at(int64_t dense_position) const;
@@ -70,7 +74,7 @@ class KeyIndex {
     std::vector<int32_t> slots;
   };
 
-  std::unordered_map<uint64_t, int32_t> bucket_of_key_;
+  FlatKeyMap bucket_of_key_;
   std::vector<Bucket> buckets_;
   std::vector<int32_t> free_buckets_;
   std::vector<int32_t> dense_;

@@ -1,5 +1,6 @@
 #include "random_projection.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -47,27 +48,93 @@ void RandomProjection::on_bind(int64_t features) {
       matrix_(r, c) = std::round(rng.normal() * stddev * kEntryResolution) / kEntryResolution;
     }
   }
+  // Integer form of the matrix for integer observations: entry * 2^20 = k, an integer, split
+  // as k = high * 2^15 + low with low in [0, 2^15), both int16 (requires |k| < 2^23).
+  integer_path_ = dim_ <= kMaxFastDim && features < (int64_t{1} << 22);
+  high_.assign(static_cast<size_t>(dim_) * static_cast<size_t>(features), 0);
+  low_.assign(high_.size(), 0);
+  for (int r = 0; r < dim_; ++r) {
+    for (int64_t c = 0; c < features; ++c) {
+      const int64_t k = std::llround(matrix_(r, c) * kEntryResolution);
+      if (k >= (int64_t{1} << 23) || k <= -(int64_t{1} << 23)) integer_path_ = false;
+      const size_t at = static_cast<size_t>(r * features + c);
+      high_[at] = static_cast<int16_t>(k >> 15);  // floor division by 2^15
+      low_[at] = static_cast<int16_t>(k & 0x7FFF);
+    }
+  }
+}
+
+uint64_t RandomProjection::key_of(const double* projected, int64_t stride) const {
+  uint64_t h = 0x0123456789ABCDEFULL ^ static_cast<uint64_t>(dim_);
+  for (int r = 0; r < dim_; ++r) {
+    h = hash_combine(h, static_cast<uint64_t>(quantise(projected[r * stride], scale_)));
+  }
+  return h;
+}
+
+void RandomProjection::encode_integers(const uint8_t* data, int64_t count, uint64_t* keys) const {
+  // sum_c k_c x_c in integers, exactly: x_c <= 255, so x * low < 255 * 2^15 and a block of 256
+  // such products fits int32 (2,139,029,760 < 2^31), as does a block of x * high
+  // (|high| <= 2^8). These int16 x uint8 dot products vectorise (pmaddwd). The exact sum
+  // times 2^-20 is the exact projection, which the double matrix product also computes
+  // exactly (see the header), so both give the same keys.
+  const int64_t features = this->features();
+  constexpr int64_t kBlock = 256;
+  double projected[kMaxFastDim];
+  for (int64_t i = 0; i < count; ++i) {
+    const uint8_t* x = data + i * features;
+    for (int r = 0; r < dim_; ++r) {
+      const int16_t* high = high_.data() + static_cast<size_t>(r) * static_cast<size_t>(features);
+      const int16_t* low = low_.data() + static_cast<size_t>(r) * static_cast<size_t>(features);
+      int64_t high_sum = 0;
+      int64_t low_sum = 0;
+      for (int64_t start = 0; start < features; start += kBlock) {
+        const int64_t end = std::min(features, start + kBlock);
+        int32_t h = 0;
+        int32_t l = 0;
+        for (int64_t c = start; c < end; ++c) {
+          h += static_cast<int32_t>(high[c]) * static_cast<int32_t>(x[c]);
+          l += static_cast<int32_t>(low[c]) * static_cast<int32_t>(x[c]);
+        }
+        high_sum += h;
+        low_sum += l;
+      }
+      const int64_t exact = high_sum * 32768 + low_sum;  // |exact| < 2^53 (features < 2^22)
+      projected[r] = static_cast<double>(exact) / kEntryResolution;
+    }
+    keys[i] = key_of(projected, 1);
+  }
 }
 
 void RandomProjection::encode(const void* data, ObsDtype dtype, int64_t count, uint64_t* keys) const {
   require_bound();
   if (count <= 0) return;
   const int64_t features = this->features();
-  const size_t n = static_cast<size_t>(features) * static_cast<size_t>(count);
-  std::vector<double> values(n);
-  switch (dtype) {
-    case ObsDtype::uint8:
-    case ObsDtype::boolean: to_double(static_cast<const uint8_t*>(data), n, values.data()); break;
-    case ObsDtype::float32: to_double(static_cast<const float*>(data), n, values.data()); break;
+  if (dtype != ObsDtype::float32 && integer_path_) {
+    encode_integers(static_cast<const uint8_t*>(data), count, keys);
+    return;
   }
-  const Eigen::Map<const Eigen::MatrixXd> observations(values.data(), features, count);
-  const Eigen::MatrixXd projected = matrix_ * observations;  // dim x count, one product
-  for (int64_t i = 0; i < count; ++i) {
-    uint64_t h = 0x0123456789ABCDEFULL ^ static_cast<uint64_t>(dim_);
-    for (int r = 0; r < dim_; ++r) {
-      h = hash_combine(h, static_cast<uint64_t>(quantise(projected(r, i), scale_)));
+  // Chunks of at most kChunk observations into per-thread scratch: encode() is const and may
+  // run for several buffers at once, and reusing bounded storage (kChunk * features doubles)
+  // keeps adds free of heap allocations. Keys do not depend on the chunking (exactness above).
+  constexpr int64_t kChunk = 256;
+  thread_local std::vector<double> values;
+  thread_local Eigen::MatrixXd projected;
+  const size_t item = itemsize(dtype);
+  for (int64_t start = 0; start < count; start += kChunk) {
+    const int64_t rows = std::min(kChunk, count - start);
+    const size_t n = static_cast<size_t>(features) * static_cast<size_t>(rows);
+    if (values.size() < n) values.resize(n);
+    const auto* chunk = static_cast<const uint8_t*>(data) + static_cast<size_t>(start * features) * item;
+    switch (dtype) {
+      case ObsDtype::uint8:
+      case ObsDtype::boolean: to_double(chunk, n, values.data()); break;
+      case ObsDtype::float32: to_double(reinterpret_cast<const float*>(chunk), n, values.data()); break;
     }
-    keys[i] = h;
+    const Eigen::Map<const Eigen::MatrixXd> observations(values.data(), features, rows);
+    projected.resize(dim_, rows);
+    projected.noalias() = matrix_ * observations;  // dim x rows, one product per chunk
+    for (int64_t i = 0; i < rows; ++i) keys[start + i] = key_of(&projected(0, i), 1);
   }
 }
 

@@ -9,8 +9,11 @@
 // same key whether it comes alone or inside a batch. For general float32 values the key is
 // subject to floating-point rounding; use ExactHash for discrete float observations.
 //
-// Cost: one (dim x features) * (features x count) matrix product per batch.
+// Cost: one (dim x features) * (features x chunk) matrix product per chunk of up to 256
+// observations, into bounded per-thread scratch.
 #include <Eigen/Dense>
+#include <cstdint>
+#include <vector>
 
 #include "state_encoder.hpp"
 
@@ -32,11 +35,20 @@ class RandomProjection final : public StateEncoder {
   void on_bind(int64_t features) override;
 
  private:
+  static constexpr int kMaxFastDim = 64;
+  // Integer observations (uint8, bool) take an exact integer dot-product path; it gives the
+  // same keys as the matrix product (both exact while features * 255 * 2^23 < 2^53).
+  void encode_integers(const uint8_t* data, int64_t count, uint64_t* keys) const;
+  uint64_t key_of(const double* projected, int64_t stride) const;
+
   int dim_;
   int decimals_;
   uint64_t seed_;
   double scale_;  // 10^decimals
   Eigen::MatrixXd matrix_;
+  bool integer_path_ = false;  // set by on_bind: dim <= kMaxFastDim, |entries| < 8, features < 2^22
+  std::vector<int16_t> high_;  // row-major: entry * 2^20 = high * 2^15 + low
+  std::vector<int16_t> low_;
 };
 
 }  // namespace replaycore

@@ -7,6 +7,7 @@
 #include "exact_hash.hpp"
 #include "hashing.hpp"
 #include "prefetch.hpp"
+#include "huge_pages.hpp"
 #include "random_projection.hpp"
 
 namespace replaycore {
@@ -51,9 +52,9 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEnco
       encoder_(std::move(encoder)),
       frame_bytes_(element_count(config.obs_shape) * static_cast<int64_t>(itemsize(config.dtype))),
       ring_(config.capacity, frame_bytes_, config.num_envs),
-      rng_(config.seed),
-      transition_replays_(static_cast<size_t>(config.capacity), 0) {
+      rng_(config.seed) {
   const int64_t n = config.capacity;
+  assign_huge(transition_replays_, static_cast<size_t>(n), int64_t{0});
   if (encoder_) {
     encoder_->bind_features(element_count(config.obs_shape));
     states_ = std::make_unique<KeyIndex>(n);
@@ -62,7 +63,7 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEnco
   const bool topological = config.sampler == SamplerKind::topological;
   if (config.sampler == SamplerKind::prioritized || (topological && config.mix_with == MixWith::prioritized)) {
     tree_ = std::make_unique<SumTree>(n);
-    priorities_.assign(static_cast<size_t>(n), 0.0);
+    assign_huge(priorities_, static_cast<size_t>(n), 0.0);
   }
   if (topological) {
     graph_ = std::make_unique<ReverseGraph>(n);
@@ -98,7 +99,11 @@ void ReplayBuffer::index_new(uint64_t id, uint64_t state_key, uint64_t next_key)
   }
   if (tree_) {  // new transitions get the largest priority seen so far
     priorities_[static_cast<size_t>(slot)] = max_priority_;
-    tree_->set(slot, std::pow(max_priority_, config_.alpha));
+    if (max_priority_ != pow_base_) {  // max_priority_^alpha, recomputed only when it changes
+      pow_base_ = max_priority_;
+      pow_value_ = std::pow(max_priority_, config_.alpha);
+    }
+    tree_->set(slot, pow_value_);
   }
   if (graph_) {
     graph_->insert(slot, state_key, next_key);

@@ -160,6 +160,8 @@ class ReplayBuffer {
   std::unique_ptr<SumTree> tree_;            // p^alpha per slot
   std::vector<double> priorities_;           // raw p per slot
   double max_priority_ = 1.0;
+  double pow_base_ = -1.0;  // cache: pow_value_ == pow(pow_base_, alpha); -1 never matches
+  double pow_value_ = 0.0;
   std::unique_ptr<ReverseGraph> graph_;
   std::unique_ptr<KeyIndex> terminals_;      // terminated slots -> next-state key
   std::unique_ptr<TopologicalSearch> search_;

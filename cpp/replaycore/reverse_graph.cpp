@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "hashing.hpp"
+#include "prefetch.hpp"
 
 namespace replaycore {
 
@@ -52,6 +53,49 @@ void ReverseGraph::expand(uint64_t key, int max_predecessors, Rng& rng, std::vec
     const size_t j = i + static_cast<size_t>(rng.below(degree - i));
     std::swap(pool[i], pool[j]);
     emit(pool[i]);
+  }
+}
+
+void ReverseGraph::expand_batch(const uint64_t* keys, int64_t count, int max_predecessors, Rng& rng,
+                                std::vector<Predecessor>& out) const {
+  constexpr int64_t kMaxBatch = 32;
+  if (max_predecessors != 1 || count > kMaxBatch) {
+    for (int64_t i = 0; i < count; ++i) expand(keys[i], max_predecessors, rng, out);
+    return;
+  }
+  int32_t node[kMaxBatch];
+  int32_t edge[kMaxBatch];
+  int64_t slot[kMaxBatch];
+  const int32_t* picked[kMaxBatch];
+  for (int64_t i = 0; i < count; ++i) nodes_.prefetch_key(keys[i]);
+  for (int64_t i = 0; i < count; ++i) {
+    node[i] = nodes_.find(keys[i]);
+    if (node[i] != KeyIndex::kAbsent) nodes_.prefetch_bucket(node[i]);
+  }
+  for (int64_t i = 0; i < count; ++i) {  // a uniform incoming edge of each node
+    if (node[i] == KeyIndex::kAbsent) continue;
+    const std::vector<int32_t>& incoming = nodes_.slots_of(node[i]);
+    picked[i] = incoming.data() + rng.below(incoming.size());
+    prefetch(picked[i]);
+  }
+  for (int64_t i = 0; i < count; ++i) {
+    if (node[i] == KeyIndex::kAbsent) continue;
+    edge[i] = *picked[i];
+    edges_.prefetch_bucket(edge[i]);
+  }
+  for (int64_t i = 0; i < count; ++i) {  // a uniform transition on that edge
+    if (node[i] == KeyIndex::kAbsent) continue;
+    const std::vector<int32_t>& transitions = edges_.slots_of(edge[i]);
+    picked[i] = transitions.data() + rng.below(transitions.size());
+    prefetch(picked[i]);
+  }
+  for (int64_t i = 0; i < count; ++i) {
+    if (node[i] == KeyIndex::kAbsent) continue;
+    slot[i] = *picked[i];
+    prefetch(&state_key_of_slot_[static_cast<size_t>(slot[i])]);
+  }
+  for (int64_t i = 0; i < count; ++i) {
+    if (node[i] != KeyIndex::kAbsent) out.push_back({state_key_of_slot(slot[i]), slot[i]});
   }
 }
 

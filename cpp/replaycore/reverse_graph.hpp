@@ -25,6 +25,7 @@ class ReverseGraph {
   int64_t num_edges() const { return edges_.num_keys(); }
   uint64_t node_key_at(int64_t dense_position) const { return nodes_.key_at(dense_position); }
   bool has_node(uint64_t key) const { return nodes_.find(key) != KeyIndex::kAbsent; }
+  void prefetch_node(uint64_t key) const { nodes_.prefetch_key(key); }  // hints expand(key)
   // Number of distinct predecessor nodes of `key` (0 when the node does not exist).
   int64_t in_degree(uint64_t key) const;
 
@@ -35,6 +36,12 @@ class ReverseGraph {
   // Up to `max_predecessors` distinct predecessor nodes of `key`, drawn uniformly without
   // replacement, each with one uniformly drawn transition on its edge. Appends to `out`.
   void expand(uint64_t key, int max_predecessors, Rng& rng, std::vector<Predecessor>& out) const;
+  // expand() of each of `count` distinct keys, appending in key order. With one predecessor
+  // per node (TER's default) the walks advance together, step by step, so the dependent
+  // cache misses of one expansion (node entry, edge list, edge, slot, state key) overlap
+  // those of the others; the draws then come in another order than count expand() calls.
+  void expand_batch(const uint64_t* keys, int64_t count, int max_predecessors, Rng& rng,
+                    std::vector<Predecessor>& out) const;
 
   uint64_t state_key_of_slot(int64_t slot) const { return state_key_of_slot_[static_cast<size_t>(slot)]; }
 

@@ -57,14 +57,24 @@ void TopologicalSearch::draw(int64_t count, const ReverseGraph& graph, const Key
         ++produced;
       }
     } else if (!frontier_.empty()) {
-      const uint64_t key = frontier_.front();
-      frontier_.pop_front();
-      if (!expanded_.insert(key).second) continue;
+      // Up to kBatch frontier nodes not yet expanded in this sweep, expanded together (their
+      // backward walks are independent; see ReverseGraph::expand_batch).
+      constexpr size_t kBatch = 16;
+      batch_.clear();
+      while (!frontier_.empty() && batch_.size() < kBatch) {
+        const uint64_t key = frontier_.front();
+        frontier_.pop_front();
+        bool inserted = false;
+        int32_t& mark = expanded_.find_or_insert(key, &inserted);
+        if (!inserted) continue;
+        mark = 0;
+        batch_.push_back(key);
+      }
       scratch_.clear();
-      graph.expand(key, max_predecessors_, rng, scratch_);
+      graph.expand_batch(batch_.data(), static_cast<int64_t>(batch_.size()), max_predecessors_, rng, scratch_);
       for (const auto& predecessor : scratch_) {
         queued_ids_.push_back(ring.id_of_slot(predecessor.slot));
-        if (!expanded_.count(predecessor.key)) frontier_.push_back(predecessor.key);
+        if (expanded_.find(predecessor.key) == FlatKeyMap::kEmpty) frontier_.push_back(predecessor.key);
       }
     } else {
       // Every sweep yields at least one transition: each start node has an incoming edge.
@@ -75,7 +85,11 @@ void TopologicalSearch::draw(int64_t count, const ReverseGraph& graph, const Key
 
 void TopologicalSearch::save(Writer& out) const {
   out.vector(std::vector<uint64_t>(frontier_.begin(), frontier_.end()));
-  out.vector(std::vector<uint64_t>(expanded_.begin(), expanded_.end()));
+  std::vector<uint64_t> expanded;
+  expanded.reserve(expanded_.size());
+  expanded_.for_each([&](uint64_t key, int32_t) { expanded.push_back(key); });
+  std::sort(expanded.begin(), expanded.end());  // a set: saved in a canonical order
+  out.vector(expanded);
   out.vector(std::vector<uint64_t>(queued_ids_.begin(), queued_ids_.end()));
   out.value(sweeps_);
 }
@@ -85,7 +99,8 @@ void TopologicalSearch::load(Reader& in) {
   const auto expanded = in.vector<uint64_t>();
   const auto queued = in.vector<uint64_t>();
   frontier_.assign(frontier.begin(), frontier.end());
-  expanded_ = std::unordered_set<uint64_t>(expanded.begin(), expanded.end());
+  expanded_.clear();
+  for (const uint64_t key : expanded) expanded_.set(key, 0);
   queued_ids_.assign(queued.begin(), queued.end());
   sweeps_ = in.value<int64_t>();
 }

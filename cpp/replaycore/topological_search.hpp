@@ -10,9 +10,9 @@
 // Each expansion is O(max_predecessors) expected; draw(n) is O(n) amortised.
 #include <cstdint>
 #include <deque>
-#include <unordered_set>
 #include <vector>
 
+#include "flat_key_map.hpp"
 #include "key_index.hpp"
 #include "reverse_graph.hpp"
 #include "rng.hpp"
@@ -44,9 +44,10 @@ class TopologicalSearch {
   int n_initial_;
   int max_predecessors_;
   std::deque<uint64_t> frontier_;          // node keys waiting for expansion
-  std::unordered_set<uint64_t> expanded_;  // node keys expanded in this sweep
+  FlatKeyMap expanded_;                    // node keys expanded in this sweep (value 0)
   std::deque<uint64_t> queued_ids_;        // drawn transitions not yet handed out
   std::vector<ReverseGraph::Predecessor> scratch_;
+  std::vector<uint64_t> batch_;
   int64_t sweeps_ = 0;
 };
 

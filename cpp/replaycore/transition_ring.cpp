@@ -5,8 +5,29 @@
 #include <stdexcept>
 
 #include "prefetch.hpp"
+#include "huge_pages.hpp"
 
 namespace replaycore {
+
+namespace {
+// Writes field(r) of every record in Writer::vector's format (length, then the values),
+// through a fixed buffer: O(1) extra memory. The checkpoint hash is chunking-independent.
+template <typename T, typename Record, typename Field>
+void write_column(Writer& out, const std::vector<Record>& records, Field field) {
+  constexpr size_t kChunk = 4096;
+  T chunk[kChunk];
+  out.value<uint64_t>(records.size());
+  size_t used = 0;
+  for (const Record& record : records) {
+    chunk[used++] = field(record);
+    if (used == kChunk) {
+      out.bytes(chunk, sizeof chunk);
+      used = 0;
+    }
+  }
+  if (used > 0) out.bytes(chunk, used * sizeof(T));
+}
+}  // namespace
 
 TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs)
     : capacity_(capacity), frame_bytes_(frame_bytes), num_envs_(num_envs), num_frames_(capacity + num_envs) {
@@ -14,11 +35,8 @@ TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t nu
   if (frame_bytes <= 0) throw std::invalid_argument("observations must have at least one byte");
   if (num_envs <= 0 || num_envs > capacity) throw std::invalid_argument("num_envs must be in [1, capacity]");
   frames_.reset(new uint8_t[static_cast<size_t>(num_frames_ * frame_bytes_)]);
-  next_frame_.assign(static_cast<size_t>(capacity), 0);
-  actions_.assign(static_cast<size_t>(capacity), 0);
-  rewards_.assign(static_cast<size_t>(capacity), 0.0f);
-  terminated_.assign(static_cast<size_t>(capacity), 0);
-  truncated_.assign(static_cast<size_t>(capacity), 0);
+  advise_huge_pages(frames_.get(), static_cast<size_t>(num_frames_ * frame_bytes_));
+  assign_huge(slots_, static_cast<size_t>(capacity), Slot{});
 }
 
 uint64_t TransitionRing::id_of_slot(int64_t slot) const {
@@ -50,7 +68,7 @@ const uint8_t* TransitionRing::obs_frame(uint64_t id) const {
 }
 
 const uint8_t* TransitionRing::next_obs_frame(uint64_t id) const {
-  return frame_ptr(next_frame_[static_cast<size_t>(slot_of(id))]);
+  return frame_ptr(slots_[static_cast<size_t>(slot_of(id))].next_frame);
 }
 
 uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int64_t action, float reward,
@@ -62,7 +80,7 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   const uint64_t envs = static_cast<uint64_t>(num_envs_);
 
   if (full()) {  // evict the oldest transition, which lives in this slot
-    const int64_t old_next = next_frame_[static_cast<size_t>(slot)];
+    const int64_t old_next = slots_[static_cast<size_t>(slot)].next_frame;
     if (old_next >= num_frames_) {
       free_pool_frames_.push_back(old_next - num_frames_);
       --pooled_in_use_;
@@ -81,7 +99,7 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
     } else {
       const int64_t pool_frame = take_pool_frame();
       std::memcpy(pool_.data() + pool_frame * frame_bytes_, ring_frame(obs_frame), bytes);
-      next_frame_[static_cast<size_t>(previous_slot)] = num_frames_ + pool_frame;
+      slots_[static_cast<size_t>(previous_slot)].next_frame = num_frames_ + pool_frame;
     }
   }
   if (!shared) std::memcpy(ring_frame(obs_frame), obs, bytes);
@@ -89,12 +107,12 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   // Frame for next_obs: it held the obs of the transition just evicted (or nothing yet).
   const int64_t next_frame = static_cast<int64_t>((id + envs) % frames);
   std::memcpy(ring_frame(next_frame), next_obs, bytes);
-  next_frame_[static_cast<size_t>(slot)] = next_frame;
-
-  actions_[static_cast<size_t>(slot)] = action;
-  rewards_[static_cast<size_t>(slot)] = reward;
-  terminated_[static_cast<size_t>(slot)] = terminated ? 1 : 0;
-  truncated_[static_cast<size_t>(slot)] = truncated ? 1 : 0;
+  Slot& record = slots_[static_cast<size_t>(slot)];
+  record.next_frame = next_frame;
+  record.action = action;
+  record.reward = reward;
+  record.terminated = terminated ? 1 : 0;
+  record.truncated = truncated ? 1 : 0;
   ++total_;
   size_ = size_after;
   if (obs_shared) *obs_shared = shared;
@@ -102,11 +120,7 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
 }
 
 void TransitionRing::prefetch_slot(uint64_t id) const {
-  const size_t slot = static_cast<size_t>(slot_of(id));
-  prefetch(&next_frame_[slot]);
-  prefetch(&actions_[slot]);
-  prefetch(&rewards_[slot]);
-  prefetch(&terminated_[slot]);
+  prefetch(&slots_[static_cast<size_t>(slot_of(id))]);
   prefetch_range(obs_frame(id), static_cast<size_t>(frame_bytes_));
 }
 
@@ -125,13 +139,13 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
     }
     for (int64_t i = start; i < end; ++i) {
       const uint64_t id = ids[i];
-      const size_t slot = static_cast<size_t>(slot_of(id));
+      const Slot& record = slots_[static_cast<size_t>(slot_of(id))];
       if (obs) std::memcpy(obs + static_cast<size_t>(i) * bytes, obs_frame(id), bytes);
-      if (next_obs) std::memcpy(next_obs + static_cast<size_t>(i) * bytes, frame_ptr(next_frame_[slot]), bytes);
-      if (actions) actions[i] = actions_[slot];
-      if (rewards) rewards[i] = rewards_[slot];
-      if (terminated) terminated[i] = terminated_[slot] != 0;
-      if (truncated) truncated[i] = truncated_[slot] != 0;
+      if (next_obs) std::memcpy(next_obs + static_cast<size_t>(i) * bytes, frame_ptr(record.next_frame), bytes);
+      if (actions) actions[i] = record.action;
+      if (rewards) rewards[i] = record.reward;
+      if (terminated) terminated[i] = record.terminated != 0;
+      if (truncated) truncated[i] = record.truncated != 0;
     }
   }
 }
@@ -139,11 +153,12 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
 void TransitionRing::save(Writer& out) const {
   out.value(size_);
   out.value(total_);
-  out.vector(next_frame_);
-  out.vector(actions_);
-  out.vector(rewards_);
-  out.vector(terminated_);
-  out.vector(truncated_);
+  // The columns in the format of Writer::vector, through a bounded buffer.
+  write_column<int64_t>(out, slots_, [](const Slot& r) { return r.next_frame; });
+  write_column<int64_t>(out, slots_, [](const Slot& r) { return r.action; });
+  write_column<float>(out, slots_, [](const Slot& r) { return r.reward; });
+  write_column<uint8_t>(out, slots_, [](const Slot& r) { return r.terminated; });
+  write_column<uint8_t>(out, slots_, [](const Slot& r) { return r.truncated; });
   out.vector(pool_);
   out.vector(free_pool_frames_);
   out.value(pooled_in_use_);
@@ -152,7 +167,7 @@ void TransitionRing::save(Writer& out) const {
   for (uint64_t id = oldest_id(); id < total_; ++id) out.bytes(obs_frame(id), bytes);
   // Provisional next_obs frames of the newest transitions (no later obs shares them yet).
   for (uint64_t id = std::max(oldest_id(), total_ >= envs ? total_ - envs : 0); id < total_; ++id) {
-    const int64_t frame = next_frame_[static_cast<size_t>(slot_of(id))];
+    const int64_t frame = slots_[static_cast<size_t>(slot_of(id))].next_frame;
     if (frame < num_frames_) out.bytes(frame_ptr(frame), bytes);
   }
 }
@@ -180,11 +195,14 @@ void TransitionRing::load(Reader& in) {
   }
   size_ = size;
   total_ = total;
-  next_frame_ = std::move(next_frame);
-  actions_ = std::move(actions);
-  rewards_ = std::move(rewards);
-  terminated_ = std::move(terminated);
-  truncated_ = std::move(truncated);
+  for (size_t i = 0; i < cap; ++i) {
+    Slot& record = slots_[i];
+    record.next_frame = next_frame[i];
+    record.action = actions[i];
+    record.reward = rewards[i];
+    record.terminated = terminated[i];
+    record.truncated = truncated[i];
+  }
   pool_ = std::move(pool);
   free_pool_frames_ = std::move(free_pool_frames);
   pooled_in_use_ = pooled_in_use;
@@ -193,7 +211,7 @@ void TransitionRing::load(Reader& in) {
   const uint64_t envs = static_cast<uint64_t>(num_envs_);
   for (uint64_t id = oldest_id(); id < total_; ++id) in.bytes(ring_frame(static_cast<int64_t>(id % frames)), bytes);
   for (uint64_t id = std::max(oldest_id(), total_ >= envs ? total_ - envs : 0); id < total_; ++id) {
-    const int64_t frame = next_frame_[static_cast<size_t>(slot_of(id))];
+    const int64_t frame = slots_[static_cast<size_t>(slot_of(id))].next_frame;
     if (frame < num_frames_) in.bytes(ring_frame(frame), bytes);
   }
 }

@@ -53,10 +53,10 @@ class TransitionRing {
 
   const uint8_t* obs_frame(uint64_t id) const;
   const uint8_t* next_obs_frame(uint64_t id) const;
-  int64_t action(int64_t slot) const { return actions_[static_cast<size_t>(slot)]; }
-  float reward(int64_t slot) const { return rewards_[static_cast<size_t>(slot)]; }
-  bool terminated(int64_t slot) const { return terminated_[static_cast<size_t>(slot)] != 0; }
-  bool truncated(int64_t slot) const { return truncated_[static_cast<size_t>(slot)] != 0; }
+  int64_t action(int64_t slot) const { return slots_[static_cast<size_t>(slot)].action; }
+  float reward(int64_t slot) const { return slots_[static_cast<size_t>(slot)].reward; }
+  bool terminated(int64_t slot) const { return slots_[static_cast<size_t>(slot)].terminated != 0; }
+  bool truncated(int64_t slot) const { return slots_[static_cast<size_t>(slot)].truncated != 0; }
 
   // Live transitions and the frames they use; unused frames are not written. O(live bytes).
   void save(Writer& out) const;
@@ -85,12 +85,17 @@ class TransitionRing {
   std::vector<int64_t> free_pool_frames_;
   int64_t pooled_in_use_ = 0;
 
-  // Per slot: where next_obs lives (< F: ring frame; >= F: pool frame ref - F).
-  std::vector<int64_t> next_frame_;
-  std::vector<int64_t> actions_;
-  std::vector<float> rewards_;
-  std::vector<uint8_t> terminated_;
-  std::vector<uint8_t> truncated_;
+  // Everything a slot holds besides its frames, in one aligned record, so that gathering a
+  // random transition reads one cache line for it instead of one per column. (Checkpoints
+  // still store the columns one after another.)
+  struct alignas(32) Slot {
+    int64_t next_frame = 0;  // where next_obs lives (< F: ring frame; >= F: pool frame ref - F)
+    int64_t action = 0;
+    float reward = 0.0f;
+    uint8_t terminated = 0;
+    uint8_t truncated = 0;
+  };
+  std::vector<Slot> slots_;
 };
 
 }  // namespace replaycore
