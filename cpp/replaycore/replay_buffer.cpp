@@ -54,7 +54,6 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEnco
       ring_(config.capacity, frame_bytes_, config.num_envs),
       rng_(config.seed) {
   const int64_t n = config.capacity;
-  assign_huge(transition_replays_, static_cast<size_t>(n), int64_t{0});
   if (encoder_) {
     encoder_->bind_features(element_count(config.obs_shape));
     states_ = std::make_unique<KeyIndex>(n);
@@ -92,7 +91,7 @@ void ReplayBuffer::evict_oldest() {
 
 void ReplayBuffer::index_new(uint64_t id, uint64_t state_key, uint64_t next_key) {
   const int64_t slot = ring_.slot_of(id);
-  transition_replays_[static_cast<size_t>(slot)] = 0;
+  ring_.replays(slot) = 0;
   if (states_) {
     states_->insert(slot, state_key);
     state_actions_->insert(slot, state_action_key(state_key, ring_.action(slot)));
@@ -198,7 +197,7 @@ void ReplayBuffer::draw(int64_t count, uint64_t* ids, float* weights) {
 void ReplayBuffer::record_replays(int64_t count, const uint64_t* ids) {
   for (int64_t i = 0; i < count; ++i) {
     const int64_t slot = ring_.slot_of(ids[i]);
-    ++transition_replays_[static_cast<size_t>(slot)];
+    ++ring_.replays(slot);
     if (states_) {
       states_->record_replay(slot);
       state_actions_->record_replay(slot);
@@ -214,7 +213,6 @@ void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
   // Request the counters record_replays() increments, so their misses overlap the gather's.
   for (int64_t i = 0; i < count; ++i) {
     const int64_t slot = ring_.slot_of(out.ids[i]);
-    prefetch_for_write(&transition_replays_[static_cast<size_t>(slot)]);
     if (states_) {
       states_->prefetch_slot(slot);
       state_actions_->prefetch_slot(slot);
@@ -354,7 +352,7 @@ void ReplayBuffer::copy_replay_counts(CountKind kind, int64_t* out) const {
   if (kind == CountKind::transition) {
     const uint64_t oldest = ring_.oldest_id();
     for (int64_t i = 0; i < ring_.size(); ++i) {
-      out[i] = transition_replays_[static_cast<size_t>(ring_.slot_of(oldest + static_cast<uint64_t>(i)))];
+      out[i] = ring_.replays(ring_.slot_of(oldest + static_cast<uint64_t>(i)));
     }
     return;
   }
@@ -466,7 +464,7 @@ void ReplayBuffer::save_payload(Writer& out) const {
   const Rng::State& rng = rng_.state();
   out.value(rng);
   out.value(max_priority_);
-  out.vector(transition_replays_);
+  ring_.save_replays(out);  // the per-slot counters, as a vector<int64_t> (format unchanged)
   ring_.save(out);
   if (states_) {
     states_->save(out);
@@ -483,9 +481,7 @@ void ReplayBuffer::save_payload(Writer& out) const {
 void ReplayBuffer::load_state(Reader& in) {
   rng_.set_state(in.value<Rng::State>());
   max_priority_ = in.value<double>();
-  auto replays = in.vector<int64_t>();
-  if (replays.size() != transition_replays_.size()) Reader::fail("replay counters do not match the capacity");
-  transition_replays_ = std::move(replays);
+  ring_.load_replays(in);
   ring_.load(in);
   if (states_) {
     states_->load(in);

@@ -153,7 +153,6 @@ class ReplayBuffer {
   int64_t frame_bytes_;
   TransitionRing ring_;
   Rng rng_;
-  std::vector<int64_t> transition_replays_;  // per slot
 
   std::unique_ptr<KeyIndex> states_;         // slot -> state key
   std::unique_ptr<KeyIndex> state_actions_;  // slot -> hash(state key, action)

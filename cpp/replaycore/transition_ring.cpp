@@ -150,6 +150,16 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
   }
 }
 
+void TransitionRing::save_replays(Writer& out) const {
+  write_column<int64_t>(out, slots_, [](const Slot& r) { return r.replays; });
+}
+
+void TransitionRing::load_replays(Reader& in) {
+  const auto replays = in.vector<int64_t>();
+  if (replays.size() != slots_.size()) Reader::fail("replay counters do not match the capacity");
+  for (size_t i = 0; i < slots_.size(); ++i) slots_[i].replays = replays[i];
+}
+
 void TransitionRing::save(Writer& out) const {
   out.value(size_);
   out.value(total_);

@@ -57,6 +57,13 @@ class TransitionRing {
   float reward(int64_t slot) const { return slots_[static_cast<size_t>(slot)].reward; }
   bool terminated(int64_t slot) const { return slots_[static_cast<size_t>(slot)].terminated != 0; }
   bool truncated(int64_t slot) const { return slots_[static_cast<size_t>(slot)].truncated != 0; }
+  // The slot's transition replay counter (kept in its record: sampling touches one line).
+  // append() does not reset it; the owner does when it indexes the new transition.
+  int64_t& replays(int64_t slot) { return slots_[static_cast<size_t>(slot)].replays; }
+  int64_t replays(int64_t slot) const { return slots_[static_cast<size_t>(slot)].replays; }
+  // The counters of every slot, in Writer::vector's format of a std::vector<int64_t>.
+  void save_replays(Writer& out) const;
+  void load_replays(Reader& in);
 
   // Live transitions and the frames they use; unused frames are not written. O(live bytes).
   void save(Writer& out) const;
@@ -91,6 +98,7 @@ class TransitionRing {
   struct alignas(32) Slot {
     int64_t next_frame = 0;  // where next_obs lives (< F: ring frame; >= F: pool frame ref - F)
     int64_t action = 0;
+    int64_t replays = 0;  // times sampled (the buffer's transition replay count)
     float reward = 0.0f;
     uint8_t terminated = 0;
     uint8_t truncated = 0;
