@@ -130,3 +130,13 @@ def test_train_config_checks_and_overrides():
     with pytest.raises(ValueError, match="optimizer"):
         TrainConfig(optimizer="sgd")
     assert TrainConfig.from_dict(config.to_dict()) == config
+
+
+def test_torch_batches_from_the_buffer_give_the_same_loss():
+    from replaycore.torch_output import batch_to_torch
+
+    agent = DQNAgent(TableQ([[0.0, 1.0], [2.0, 3.0]]), 2, lr=1e-3, gamma=0.9)
+    batch = make_batch([0, 1], [1, 0], [0.5, 3.0], [1, 0], [False, True], weight=[1.0, 0.5])
+    loss, td = agent.loss(batch)
+    torch_loss, torch_td = agent.loss(batch_to_torch(batch, "cpu"))
+    assert torch_loss.item() == loss.item() and torch.equal(td, torch_td)

@@ -10,13 +10,19 @@ go back to the buffer as priorities; the target network is a hard copy made by
 from __future__ import annotations
 
 import copy
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, Union
 
 import numpy as np
 import torch
 from torch import nn
 
 from replaycore.batch import Batch
+
+if TYPE_CHECKING:
+    from replaycore.torch_output import TorchBatch
+
+# numpy batches, or torch ones from ``buffer.sample(B, device=...)``: both are accepted.
+AnyBatch = Union[Batch, "TorchBatch"]
 
 
 class UpdateResult(NamedTuple):
@@ -79,7 +85,7 @@ class DQNAgent:
         return self.greedy_action(obs)
 
     # -- learning -------------------------------------------------------------------------
-    def _tensors(self, batch: Batch) -> tuple[torch.Tensor, ...]:
+    def _tensors(self, batch: AnyBatch) -> tuple[torch.Tensor, ...]:
         device = self.device
         return (
             torch.as_tensor(batch.obs, device=device),
@@ -90,7 +96,7 @@ class DQNAgent:
             torch.as_tensor(batch.weight, device=device),
         )
 
-    def loss(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor]:
+    def loss(self, batch: AnyBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """The importance-weighted Huber loss of ``batch`` and its TD errors (no step taken)."""
         obs, action, reward, next_obs, terminated, weight = self._tensors(batch)
         q = self.online(obs).gather(1, action.view(-1, 1)).squeeze(1)
@@ -102,7 +108,7 @@ class DQNAgent:
         elementwise = nn.functional.huber_loss(q, target, reduction="none", delta=self.huber_delta)
         return (weight * elementwise).mean(), td_error.detach()
 
-    def update(self, batch: Batch) -> UpdateResult:
+    def update(self, batch: AnyBatch) -> UpdateResult:
         """One gradient step on ``batch``."""
         loss, td_error = self.loss(batch)
         self.optimizer.zero_grad(set_to_none=True)

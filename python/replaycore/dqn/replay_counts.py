@@ -30,7 +30,7 @@ def save_replay_counts(path: Path, buffer: ReplayBuffer, step: int) -> None:
     tmp.replace(path)
 
 
-def load_replay_counts(path: Path) -> tuple[int, dict[str, np.ndarray], dict[str, np.ndarray]]:
+def load_replay_counts(path: Path) -> tuple[int, dict[CountKind, np.ndarray], dict[CountKind, np.ndarray]]:
     """Reads a file of :func:`save_replay_counts`: ``(step, counts, keys)``, each dict keyed by
     kind (``"transition"``, ``"state"``, ``"state_action"``, those the buffer tracked)."""
     with np.load(path) as data:
