@@ -51,6 +51,14 @@ def _fmt(value: float | None, digits: int = 3) -> str:
     return f"{value:.{digits}f}"
 
 
+def _batches_to_half(result) -> str:
+    """'–' where the goal rate is undefined (no solvable start), 'never' where it stayed below 1/2."""
+    if math.isnan(result.goal_rate[-1]):
+        return "–"
+    batches = result.batches_to_goal_rate(0.5)
+    return "never" if batches is None else str(batches)
+
+
 def summary_markdown(studies: list["EnvStudy"], config: "StudyConfig", command: str | None = None) -> str:
     """A markdown report: one table per environment, plus the settings that produced it."""
     lines = ["# Sampling-distribution study", ""]
@@ -83,10 +91,9 @@ def summary_markdown(studies: list["EnvStudy"], config: "StudyConfig", command: 
             "|---|---|---|---|---|---|---|",
         ]
         for r in study.results:
-            to_half = r.batches_to_goal_rate(0.5)
             lines.append(
                 f"| {r.sampler} | {_fmt(r.stats['transition'].normalized_entropy)} | {_fmt(r.stats['state'].normalized_entropy)} "
-                f"| {_fmt(r.stats['state_action'].normalized_entropy)} | {'never' if to_half is None and r.goal_rate.size and not math.isnan(r.goal_rate[-1]) else (to_half if to_half is not None else '–')} "
+                f"| {_fmt(r.stats['state_action'].normalized_entropy)} | {_batches_to_half(r)} "
                 f"| {_fmt(float(r.goal_rate[-1]), 2)} | {_fmt(float(r.value_error[-1]))} |"
             )
         lines.append("")
