@@ -36,6 +36,10 @@ add_library(replaycore_core STATIC
   cpp/replaycore/topological_search.cpp
   cpp/replaycore/transition_ring.cpp)
 target_include_directories(replaycore_core PUBLIC cpp)
+# The core is linked statically into the extension: hidden symbols and no semantic
+# interposition let the compiler inline and call its small hot functions directly (no PLT).
+set_target_properties(replaycore_core PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_compile_options(replaycore_core PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-semantic-interposition>)
 target_link_libraries(replaycore_core PUBLIC Eigen3::Eigen)
 target_compile_options(replaycore_core PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion>

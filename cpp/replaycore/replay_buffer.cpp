@@ -194,9 +194,9 @@ void ReplayBuffer::draw(int64_t count, uint64_t* ids, float* weights) {
   }
 }
 
-void ReplayBuffer::record_replays(int64_t count, const uint64_t* ids) {
+void ReplayBuffer::record_replays(int64_t count, const int64_t* slots) {
   for (int64_t i = 0; i < count; ++i) {
-    const int64_t slot = ring_.slot_of(ids[i]);
+    const int64_t slot = slots[i];
     ++ring_.replays(slot);
     if (states_) {
       states_->record_replay(slot);
@@ -210,16 +210,18 @@ void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
   Lock lock(mutex_);
   if (ring_.size() == 0) throw std::invalid_argument("cannot sample from an empty buffer; add transitions first");
   draw(count, out.ids, out.weights);
-  // Request the counters record_replays() increments, so their misses overlap the gather's.
-  for (int64_t i = 0; i < count; ++i) {
-    const int64_t slot = ring_.slot_of(out.ids[i]);
-    if (states_) {
-      states_->prefetch_slot(slot);
-      state_actions_->prefetch_slot(slot);
+  // The ids' slots, once; request the state counters record_replays() increments, so their
+  // misses overlap the gather's (the transition counter shares the slot's record).
+  slot_scratch_.resize(static_cast<size_t>(count));
+  for (int64_t i = 0; i < count; ++i) slot_scratch_[static_cast<size_t>(i)] = ring_.slot_of(out.ids[i]);
+  if (states_) {
+    for (int64_t i = 0; i < count; ++i) {
+      states_->prefetch_slot(slot_scratch_[static_cast<size_t>(i)]);
+      state_actions_->prefetch_slot(slot_scratch_[static_cast<size_t>(i)]);
     }
   }
   ring_.gather(out.ids, count, out.obs, out.next_obs, out.actions, out.rewards, out.terminated, nullptr);
-  record_replays(count, out.ids);
+  record_replays(count, slot_scratch_.data());
 }
 
 void ReplayBuffer::read(int64_t count, const uint64_t* ids, uint8_t* obs, uint8_t* next_obs, int64_t* actions,

@@ -144,7 +144,7 @@ class ReplayBuffer {
   void draw_prioritized(int64_t count, uint64_t* ids, float* weights);
   void draw_uniform(int64_t count, uint64_t* ids, float* weights);
   void draw(int64_t count, uint64_t* ids, float* weights);
-  void record_replays(int64_t count, const uint64_t* ids);
+  void record_replays(int64_t count, const int64_t* slots);
   void require_encoder(const char* what) const;
   const KeyIndex& index_for(CountKind kind) const;
 

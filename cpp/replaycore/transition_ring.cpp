@@ -42,8 +42,9 @@ TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t nu
 uint64_t TransitionRing::id_of_slot(int64_t slot) const {
   const uint64_t cap = static_cast<uint64_t>(capacity_);
   const uint64_t oldest = oldest_id();
-  const uint64_t offset = (static_cast<uint64_t>(slot) + cap - oldest % cap) % cap;
-  return oldest + offset;
+  const uint64_t base = oldest % cap;  // the oldest id's slot
+  const uint64_t s = static_cast<uint64_t>(slot);
+  return oldest + (s >= base ? s - base : s + cap - base);
 }
 
 int64_t TransitionRing::take_pool_frame() {
@@ -119,33 +120,38 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   return id;
 }
 
-void TransitionRing::prefetch_slot(uint64_t id) const {
-  prefetch(&slots_[static_cast<size_t>(slot_of(id))]);
-  prefetch_range(obs_frame(id), static_cast<size_t>(frame_bytes_));
-}
-
 void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
                             float* rewards, bool* terminated, bool* truncated) const {
   const size_t bytes = static_cast<size_t>(frame_bytes_);
-  // Random ids miss the cache: in chunks, first request every line a chunk needs (per-slot
-  // columns and obs frames, then the next_obs frames their column points to), then copy, so
-  // the misses overlap. The chunk's lines (16 x 2 frames) stay within L1/L2.
+  // Random ids miss the cache: in chunks, first request every line a chunk needs (slot
+  // records and obs frames, then the next_obs frames the records point to), then copy, so
+  // the misses overlap. The chunk's lines (16 x 2 frames) stay within L1/L2. Each id's slot
+  // and frames are computed once (two divisions).
   constexpr int64_t kChunk = 16;
+  const Slot* record[kChunk];
+  const uint8_t* obs_at[kChunk];
+  const uint8_t* next_at[kChunk];
   for (int64_t start = 0; start < count; start += kChunk) {
-    const int64_t end = std::min(count, start + kChunk);
-    for (int64_t i = start; i < end; ++i) prefetch_slot(ids[i]);
-    if (next_obs) {
-      for (int64_t i = start; i < end; ++i) prefetch_range(next_obs_frame(ids[i]), bytes);
+    const int64_t n = std::min(count - start, kChunk);
+    for (int64_t i = 0; i < n; ++i) {
+      const uint64_t id = ids[start + i];
+      record[i] = &slots_[static_cast<size_t>(slot_of(id))];
+      obs_at[i] = obs_frame(id);
+      prefetch(record[i]);
+      if (obs) prefetch_range(obs_at[i], bytes);
     }
-    for (int64_t i = start; i < end; ++i) {
-      const uint64_t id = ids[i];
-      const Slot& record = slots_[static_cast<size_t>(slot_of(id))];
-      if (obs) std::memcpy(obs + static_cast<size_t>(i) * bytes, obs_frame(id), bytes);
-      if (next_obs) std::memcpy(next_obs + static_cast<size_t>(i) * bytes, frame_ptr(record.next_frame), bytes);
-      if (actions) actions[i] = record.action;
-      if (rewards) rewards[i] = record.reward;
-      if (terminated) terminated[i] = record.terminated != 0;
-      if (truncated) truncated[i] = record.truncated != 0;
+    for (int64_t i = 0; i < n; ++i) {
+      next_at[i] = frame_ptr(record[i]->next_frame);
+      if (next_obs) prefetch_range(next_at[i], bytes);
+    }
+    for (int64_t i = 0; i < n; ++i) {
+      const size_t row = static_cast<size_t>(start + i);
+      if (obs) std::memcpy(obs + row * bytes, obs_at[i], bytes);
+      if (next_obs) std::memcpy(next_obs + row * bytes, next_at[i], bytes);
+      if (actions) actions[row] = record[i]->action;
+      if (rewards) rewards[row] = record[i]->reward;
+      if (terminated) terminated[row] = record[i]->terminated != 0;
+      if (truncated) truncated[row] = record[i]->truncated != 0;
     }
   }
 }

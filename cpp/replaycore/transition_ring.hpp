@@ -48,9 +48,6 @@ class TransitionRing {
   void gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions, float* rewards,
               bool* terminated, bool* truncated) const;
 
-  // Hints the cache lines that gather() reads first for a live id (its columns, its obs frame).
-  void prefetch_slot(uint64_t id) const;
-
   const uint8_t* obs_frame(uint64_t id) const;
   const uint8_t* next_obs_frame(uint64_t id) const;
   int64_t action(int64_t slot) const { return slots_[static_cast<size_t>(slot)].action; }
