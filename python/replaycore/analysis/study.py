@@ -147,12 +147,22 @@ def prepare_env(name: str, config: StudyConfig, progress: Progress | None = None
     """Collects the data set of one environment and solves its empirical MDP."""
     from replaycore.envs import make_env, resolve_env_id
 
-    env = make_env(name, seed=config.seed, observation=config.observation, fixed_layout=config.fixed_layout and resolve_env_id(name).startswith("MiniGrid-"))
+    # --fixed-layout only concerns MiniGrid; other environments ignore it.
+    fixed_layout = config.fixed_layout and resolve_env_id(name).startswith("MiniGrid-")
+    env = make_env(name, seed=config.seed, observation=config.observation, fixed_layout=fixed_layout)
     experience = collect_random_experience(env, config.transitions, seed=config.seed, progress=progress)
     encoder = _make_encoder(config)
     state_keys = encoder.encode(experience.obs)
     next_keys = encoder.encode(experience.next_obs)
-    mdp = EmpiricalMDP(state_keys, next_keys, experience.action, experience.reward, experience.terminated, experience.episode_start, experience.num_actions)
+    mdp = EmpiricalMDP(
+        state_keys,
+        next_keys,
+        experience.action,
+        experience.reward,
+        experience.terminated,
+        experience.episode_start,
+        experience.num_actions,
+    )
     q_star = mdp.optimal_q(config.gamma)
     rollout_steps = experience.max_episode_steps or DEFAULT_ROLLOUT_STEPS
     solvable = mdp.greedy_rollouts(q_star, rollout_steps) if experience.goal_episodes else np.zeros(0, bool)
@@ -222,7 +232,14 @@ def run_sampler(prepared: PreparedEnv, sampler: str, config: StudyConfig, progre
         index = batch.index  # live indices; with no eviction, index i is row i of the data
         if b == 0 and not np.array_equal(buffer.state_keys(index), mdp.keys[mdp.state[index]]):
             raise RuntimeError("buffer state keys disagree with the encoder's keys of the data")
-        td = learner.update(mdp.state[index], exp.action[index], exp.reward[index], mdp.next_state[index], exp.terminated[index], batch.weight if config.importance_weights else None)
+        td = learner.update(
+            mdp.state[index],
+            exp.action[index],
+            exp.reward[index],
+            mdp.next_state[index],
+            exp.terminated[index],
+            batch.weight if config.importance_weights else None,
+        )
         buffer.update_priorities(index, td)
         if progress and (b + 1) % report_every == 0:
             progress(report_every)
