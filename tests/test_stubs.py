@@ -27,7 +27,9 @@ def test_stub_file_and_py_typed_ship_with_the_package():
 
 def test_stubtest_finds_no_drift(tmp_path):
     pytest.importorskip("mypy.stubtest", reason="mypy is not installed")
-    env = {**os.environ, "PYTHONPATH": str(PACKAGE_ROOT), "MYPYPATH": str(PACKAGE_ROOT)}
+    env = dict(os.environ)
+    if PACKAGE_ROOT.name != "site-packages":  # a source checkout: point python and mypy at it
+        env.update(PYTHONPATH=str(PACKAGE_ROOT), MYPYPATH=str(PACKAGE_ROOT))  # (mypy refuses site-packages here)
     result = subprocess.run(
         [sys.executable, "-m", "mypy.stubtest", "--strict-type-check-only", "--concise", "replaycore._core"],
         cwd=tmp_path,  # keeps mypy's cache out of the repository
