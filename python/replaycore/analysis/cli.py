@@ -19,20 +19,12 @@ import shlex
 import sys
 from pathlib import Path
 
+from replaycore.cli_arguments import positive_int
+
 DEFAULT_ENVS = ("umaze", "lava-easy", "breakout")
 DEFAULT_SAMPLERS = "uer,per,ter,ter-mix,usr,usar"
 DEFAULT_TRANSITIONS = 50_000
 DEFAULT_BATCHES = 5_000
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def _samplers(text: str) -> list[str]:
@@ -51,11 +43,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         f"space-invaders, seaquest) or gymnasium ids (default: {' '.join(DEFAULT_ENVS)})")
     parser.add_argument("--samplers", type=_samplers, default=_samplers(DEFAULT_SAMPLERS),
                         help=f"comma-separated (default: {DEFAULT_SAMPLERS}); ter = search only, ter-mix = half PER")
-    parser.add_argument("--transitions", type=_positive_int, default=DEFAULT_TRANSITIONS,
+    parser.add_argument("--transitions", type=positive_int, default=DEFAULT_TRANSITIONS,
                         help=f"random-exploration transitions per environment (default: {DEFAULT_TRANSITIONS})")
-    parser.add_argument("--batches", type=_positive_int, default=DEFAULT_BATCHES,
+    parser.add_argument("--batches", type=positive_int, default=DEFAULT_BATCHES,
                         help=f"batches drawn by each sampler (default: {DEFAULT_BATCHES})")
-    parser.add_argument("--batch-size", type=_positive_int, default=64, help="transitions per batch (default: 64)")
+    parser.add_argument("--batch-size", type=positive_int, default=64, help="transitions per batch (default: 64)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the data, the buffers and the encoder (default: 0)")
     parser.add_argument("--out", type=Path, default=Path("analysis"), help="output directory (default: ./analysis)")
     parser.add_argument("--observation", choices=("symbolic", "image"), default="symbolic",
@@ -69,7 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="scale PER's tabular updates by its importance weights (off by default)")
     parser.add_argument("--learning-rate", type=float, default=0.5, help="tabular Q step size (default: 0.5)")
     parser.add_argument("--gamma", type=float, default=0.99, help="discount (default: 0.99)")
-    parser.add_argument("--evaluations", type=_positive_int, default=20,
+    parser.add_argument("--evaluations", type=positive_int, default=20,
                         help="value-propagation checkpoints per sampler (default: 20)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 

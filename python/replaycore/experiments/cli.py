@@ -12,32 +12,17 @@ import json
 import sys
 from pathlib import Path
 
+from replaycore.cli_arguments import csv_list, positive_int
+
 BUFFER_NAMES = ("uer", "per", "ter", "usr", "usar")
-
-
-def _csv_list(text: str) -> list[str]:
-    items = [item.strip() for item in text.split(",") if item.strip()]
-    if not items:
-        raise argparse.ArgumentTypeError(f"expected a comma-separated list, got {text!r}")
-    return items
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def _seeds(text: str) -> list[int]:
     """``3`` means seeds 0, 1, 2; ``0,5,7`` lists them."""
     if "," not in text:
-        return list(range(_positive_int(text)))
+        return list(range(positive_int(text)))
     try:
-        return [int(s) for s in _csv_list(text)]
+        return [int(s) for s in csv_list(text)]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a count or a comma-separated list of seeds, got {text!r}") from None
 
@@ -47,11 +32,11 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--protocol", default="cpu", choices=sorted(PROTOCOLS),
                         help="named settings (default: cpu); see docs/experiments.md")
-    parser.add_argument("--steps", type=_positive_int, default=None, help="override the protocol's total steps")
+    parser.add_argument("--steps", type=positive_int, default=None, help="override the protocol's total steps")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override one TrainConfig field (JSON value), e.g. --set lr=1e-3; repeatable")
     parser.add_argument("--device", default="cpu", help="cpu, cuda, cuda:N or auto (default: cpu)")
-    parser.add_argument("--threads", type=_positive_int, default=1, help="torch threads per run (default: 1)")
+    parser.add_argument("--threads", type=positive_int, default=1, help="torch threads per run (default: 1)")
     parser.add_argument("--out", required=True, type=Path, help="output directory")
 
 
@@ -73,14 +58,14 @@ def register(subparsers) -> None:
     sweep = subparsers.add_parser("sweep", help="run every (env, buffer, seed) combination, resumably",
                                   description="Runs every combination into OUT/<env>/<buffer>/seed_<S>. Finished "
                                   "runs are skipped and interrupted ones resume from their checkpoint.")
-    sweep.add_argument("--envs", required=True, type=_csv_list, help="comma-separated environment names")
-    sweep.add_argument("--buffers", type=_csv_list, default=list(BUFFER_NAMES),
+    sweep.add_argument("--envs", required=True, type=csv_list, help="comma-separated environment names")
+    sweep.add_argument("--buffers", type=csv_list, default=list(BUFFER_NAMES),
                        help="comma-separated buffers (default: uer,per,ter,usr,usar)")
     sweep.add_argument("--seeds", type=_seeds, default=[0, 1, 2], help="a count (3: seeds 0,1,2) or a list (default: 3)")
     _add_run_options(sweep)
     sweep.add_argument("--backend", choices=("local", "ray"), default="local",
                        help="local processes (default) or a Ray cluster")
-    sweep.add_argument("--workers", type=_positive_int, default=None,
+    sweep.add_argument("--workers", type=positive_int, default=None,
                        help="runs at a time (local: processes, 1 = one after the other in this process; ray: "
                        "tasks in flight) (default local: usable CPUs / --threads; ray: as many as Ray schedules)")
     sweep.add_argument("--ray-address", default=None, help="Ray cluster address (default: RAY_ADDRESS or a local one)")
