@@ -12,9 +12,10 @@ import json
 import sys
 from pathlib import Path
 
+from replaycore.buffers import BUFFERS
 from replaycore.cli_arguments import csv_list, positive_int
 
-BUFFER_NAMES = ("uer", "per", "ter", "usr", "usar")
+BUFFER_NAMES = tuple(BUFFERS)
 
 
 def _seeds(text: str) -> list[int]:
