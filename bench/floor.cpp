@@ -1,0 +1,53 @@
+// Memory floor for sampling: (1) streaming read bandwidth; (2) the best random gather of
+// 2 x 32 frames of 400 bytes from a 40 MB ring (all 64 frames prefetched, then copied).
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <vector>
+#include <algorithm>
+#include <sys/mman.h>
+using namespace std;
+using clk = chrono::steady_clock;
+static inline void pf(const uint8_t* p, size_t n) {
+  for (uintptr_t a = reinterpret_cast<uintptr_t>(p) & ~uintptr_t(63); a < reinterpret_cast<uintptr_t>(p) + n; a += 64)
+    __builtin_prefetch(reinterpret_cast<const void*>(a));
+}
+int main() {
+  const size_t big = size_t(1) << 30;
+  uint8_t* a = static_cast<uint8_t*>(aligned_alloc(1 << 21, big));
+  madvise(a, big, MADV_HUGEPAGE);
+  memset(a, 1, big);
+  double best = 1e9; uint64_t s = 0;
+  for (int r = 0; r < 3; ++r) {
+    auto t0 = clk::now();
+    const uint64_t* w = reinterpret_cast<const uint64_t*>(a);
+    uint64_t x0 = 0, x1 = 0, x2 = 0, x3 = 0;
+    for (size_t i = 0; i < big / 8; i += 4) { x0 += w[i]; x1 += w[i + 1]; x2 += w[i + 2]; x3 += w[i + 3]; }
+    s += x0 + x1 + x2 + x3;
+    best = min(best, chrono::duration<double>(clk::now() - t0).count());
+  }
+  printf("stream read bandwidth: %.1f GB/s\n", big / best / 1e9);
+  const size_t cap = 100000, F = 400, B = 32;
+  vector<uint64_t> ids(2 * B);
+  vector<uint8_t> out(2 * B * F);
+  mt19937_64 rng(1);
+  const int reps = 20000;
+  vector<double> times;
+  for (int r = 0; r < reps; ++r) {
+    for (auto& id : ids) id = rng() % cap;
+    auto t0 = clk::now();
+    for (size_t i = 0; i < 2 * B; ++i) pf(a + ids[i] * F, F);
+    for (size_t i = 0; i < 2 * B; ++i) memcpy(&out[i * F], a + ids[i] * F, F);
+    times.push_back(chrono::duration<double, micro>(clk::now() - t0).count());
+    s += out[r % out.size()];
+    // touch 8 MB elsewhere so the ring is not all in L2 between batches
+    for (size_t k = 0; k < (8u << 20); k += 64) s += a[(600u << 20) + k + (r & 63)];
+  }
+  sort(times.begin(), times.end());
+  printf("random gather of 64 x 400 B from a 40 MB ring: median %.2f us (%.1f GB/s), p10 %.2f us\n",
+         times[reps / 2], 2 * B * F / times[reps / 2] / 1e3, times[reps / 10]);
+  printf("(checksum %llu)\n", (unsigned long long)s);
+  return 0;
+}

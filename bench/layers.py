@@ -1,0 +1,42 @@
+"""The cost of each layer of add / add_batch / sample (minimum over repeats, steady state),
+for docs/performance.md:  PYTHONPATH=python python bench/layers.py
+"""
+import sys, timeit, numpy as np
+sys.path.insert(0, __import__('os').path.dirname(__import__('os').path.abspath(__file__)))
+import replaycore as rc
+from workload import make_frames, fill, Stream
+frames = make_frames()
+out = {}
+for kind, kw in (('uer', {}), ('uer', {'track_states': False}), ('usr', {}), ('ter', {}), ('per', {})):
+    b = rc.make_buffer(kind, capacity=100000, obs_shape=(10,10,4), seed=0, **kw)
+    fill(lambda c: b.add_batch(*c), 100000, frames)
+    o, a, r, n, d = Stream(frames, 2).chunk(4000)
+    args = [(o[i], int(a[i]), float(r[i]), n[i], bool(d[i])) for i in range(4000)]
+    core = b._core
+    def run_buffer():
+        for x in args: b.add(*x)
+    def run_core():
+        for x in args: core.add(*x)
+    def run_loop():
+        f = len
+        for x in args: f(x)
+    tb = min(timeit.repeat(run_buffer, number=1, repeat=15)) / 4000 * 1e6
+    tc = min(timeit.repeat(run_core, number=1, repeat=15)) / 4000 * 1e6
+    tl = min(timeit.repeat(run_loop, number=1, repeat=15)) / 4000 * 1e6
+    print(f"{kind}{'-notrack' if kw else ''}: buffer.add {tb:.3f}  core.add {tc:.3f}  loop {tl:.3f} us")
+# add_batch of 8 per transition (min of repeats), and sample parts
+for kind, kw in (('uer', {}), ('uer', {'track_states': False}), ('usr', {}), ('ter', {})):
+    b = rc.make_buffer(kind, capacity=100000, obs_shape=(10,10,4), seed=0, **kw)
+    fill(lambda c: b.add_batch(*c), 100000, frames)
+    o, a, r, n, d = Stream(frames, 3).chunk(4000)
+    batches = [(o[i:i+8], a[i:i+8], r[i:i+8], n[i:i+8], d[i:i+8]) for i in range(0, 4000, 8)]
+    def run_b8():
+        for x in batches: b.add_batch(*x)
+    t8 = min(timeit.repeat(run_b8, number=1, repeat=15)) / 4000 * 1e6
+    ts = min(timeit.repeat(lambda: b.sample(32), number=2000, repeat=7)) / 2000 * 1e6
+    tcs = min(timeit.repeat(lambda: b._core.sample(32), number=2000, repeat=7)) / 2000 * 1e6
+    print(f"{kind}{'-notrack' if kw else ''}: add_batch(8) per transition {t8:.3f} us; sample(32) {ts:.2f} us (core.sample {tcs:.2f})")
+small = rc.make_buffer('uer', capacity=1000, obs_shape=(16,), seed=0, track_states=False)
+fill(lambda c: small.add_batch(*c), 1000, make_frames((16,)))
+print('fixed sample overhead (uer, capacity 1000, 16-byte obs, no state tracking):',
+      f"{min(timeit.repeat(lambda: small.sample(32), number=5000, repeat=7)) / 5000 * 1e6:.2f} us")
