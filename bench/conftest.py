@@ -1,8 +1,9 @@
 """Fixtures for the microbenchmarks: full buffers of the reference workload (workload.py).
 
-    pytest bench/ --benchmark-only --benchmark-group-by=group,param:capacity
+    pytest bench/ --benchmark-enable --benchmark-only --benchmark-group-by=group,param:capacity
 
-With --benchmark-disable (how CI runs these files, untimed) every buffer is shrunk to
+Without --benchmark-enable (pyproject's addopts disable benchmarks, so the test suite runs
+these files untimed) every buffer is shrunk to
 SMOKE_CAPACITY transitions, so the files only prove that they still run. Set
 REPLAYCORE_BENCH_FULL=1 to keep the real capacities then.
 """
@@ -27,7 +28,9 @@ KINDS = sorted(rc.BUFFERS)
 
 
 def real_capacity(config, capacity: int) -> int:
-    if config.getoption("benchmark_disable", False) and not os.environ.get("REPLAYCORE_BENCH_FULL"):
+    # pyproject's addopts disable benchmarks; --benchmark-enable turns them back on.
+    untimed = config.getoption("benchmark_disable", False) and not config.getoption("benchmark_enable", False)
+    if untimed and not os.environ.get("REPLAYCORE_BENCH_FULL"):
         return min(capacity, SMOKE_CAPACITY)
     return capacity
 

@@ -1,7 +1,7 @@
 """Microbenchmarks of every buffer's operations on the reference workload, at capacities
 1e5 and 1e6 (conftest.py). Adds are steady-state: the buffer is full, so each one evicts.
 
-    pytest bench/test_bench_buffers.py --benchmark-only --benchmark-group-by=func,param:capacity
+    pytest bench/test_bench_buffers.py --benchmark-enable --benchmark-only --benchmark-group-by=func,param:capacity
 """
 
 import itertools

@@ -2,7 +2,7 @@
 scaling target: sample time at 1e7 <= 2x the time at 1e5). A 1e7 buffer takes about a GB
 and tens of seconds to fill; with --benchmark-disable it is shrunk (conftest.py).
 
-    pytest bench/test_bench_index.py --benchmark-only --benchmark-group-by=func,param:index_buffer
+    pytest bench/test_bench_index.py --benchmark-enable --benchmark-only --benchmark-group-by=func,param:index_buffer
 """
 
 from workload import BATCH, INDEX_OBS_SHAPE

@@ -2,7 +2,7 @@
 (compare_peers.py prints the ratio table from one interleaved run; this is the same data under
 pytest-benchmark). Peers that are not installed are skipped.
 
-    pytest bench/test_bench_peers.py --benchmark-only --benchmark-group-by=group
+    pytest bench/test_bench_peers.py --benchmark-enable --benchmark-only --benchmark-group-by=group
 """
 
 import itertools
