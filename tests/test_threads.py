@@ -58,3 +58,29 @@ def test_one_writer_and_one_sampler_run_concurrently(name):
     live = np.arange(buffer.oldest_index, buffer.total_added)
     assert buffer.num_states == len(live)  # every observation is distinct
     np.testing.assert_array_equal(buffer.get(live).obs, id_obs(live))
+
+
+def test_pickling_while_another_thread_adds_gives_loadable_snapshots():
+    import pickle
+
+    buffer = rc.UniformStateReplay(capacity=2000, obs_shape=(4,), seed=1, encoder=rc.ExactHash())
+    buffer.add_batch(id_obs(np.arange(64)), np.zeros(64, np.int64), np.zeros(64), id_obs(np.arange(1, 65)), np.zeros(64, bool))
+    done = threading.Event()
+
+    def writer():
+        start = 64
+        while not done.is_set():
+            ids = np.arange(start, start + 16)
+            buffer.add_batch(id_obs(ids), ids % 3, np.zeros(16), id_obs(ids + 1), np.zeros(16, bool))
+            start += 16
+
+    thread = threading.Thread(target=writer)
+    thread.start()
+    try:
+        for _ in range(30):
+            snapshot = pickle.loads(pickle.dumps(buffer))  # sized and written under one lock
+            live = np.arange(snapshot.oldest_index, snapshot.total_added)
+            np.testing.assert_array_equal(snapshot.get(live).obs, id_obs(live))
+    finally:
+        done.set()
+        thread.join(timeout=60)

@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <memory>
 #include <string>
 
 #include "numpy_inputs.hpp"
@@ -188,7 +189,7 @@ class PyReplay {
   void save(const std::string& path) const {
     py::gil_scoped_release release;
     FileSink sink(path);
-    core_->save(sink);
+    core_->save([&](uint64_t) -> Sink& { return sink; });
     sink.close();
   }
 
@@ -199,15 +200,18 @@ class PyReplay {
   }
 
   py::bytes to_bytes() const {
-    // Sized first, then written straight into the bytes object: one copy of the data in memory.
-    const uint64_t size = core_->checkpoint_bytes();
-    py::bytes out(nullptr, static_cast<size_t>(size));
-    char* data = PyBytes_AsString(out.ptr());
-    {
-      py::gil_scoped_release release;
-      MemorySink sink(reinterpret_cast<uint8_t*>(data), static_cast<size_t>(size));
-      core_->save(sink);
-    }
+    // Sized and written under one lock, straight into the bytes object: one copy in memory,
+    // and no add can slip in between. The GIL stays held: the bytes are allocated inside the
+    // lock, and taking the GIL there could deadlock against a thread that holds the GIL while
+    // it waits for the lock.
+    py::bytes out;
+    std::unique_ptr<MemorySink> sink;
+    core_->save([&](uint64_t total_bytes) -> Sink& {
+      out = py::bytes(nullptr, static_cast<size_t>(total_bytes));
+      sink = std::make_unique<MemorySink>(reinterpret_cast<uint8_t*>(PyBytes_AsString(out.ptr())),
+                                          static_cast<size_t>(total_bytes));
+      return *sink;
+    });
     return out;
   }
 

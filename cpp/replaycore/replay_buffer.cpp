@@ -509,20 +509,12 @@ void ReplayBuffer::load_state(Reader& in) {
   in.expect_end();
 }
 
-uint64_t ReplayBuffer::checkpoint_bytes() const {
+void ReplayBuffer::save(const std::function<Sink&(uint64_t total_bytes)>& open_sink) const {
   Lock lock(mutex_);
   CountingSink counter;
   Writer measure(counter);
   save_payload(measure);
-  return kCheckpointHeaderBytes + counter.count() + kCheckpointTrailerBytes;
-}
-
-void ReplayBuffer::save(Sink& sink) const {
-  Lock lock(mutex_);
-  CountingSink counter;
-  Writer measure(counter);
-  save_payload(measure);
-  Writer out(sink);
+  Writer out(open_sink(kCheckpointHeaderBytes + counter.count() + kCheckpointTrailerBytes));
   out.begin(counter.count());
   save_payload(out);
   out.finish();

@@ -19,6 +19,7 @@
 // another samples. sample() draws and gathers under one lock, so the data it returns is
 // always that of the ids it returns.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -132,8 +133,9 @@ class ReplayBuffer {
   // the live transitions, every index, the search state, the counters and the RNG, so the
   // samples after a load equal those without the save. Streaming: O(checkpoint bytes) time,
   // O(1) extra memory for a file sink. load throws std::invalid_argument on any bad input.
-  uint64_t checkpoint_bytes() const;
-  void save(Sink& sink) const;
+  // `open_sink(total_bytes)` is called under the same lock as the write, once the size is
+  // known, so a sink can be allocated to fit exactly and no add can change the size between.
+  void save(const std::function<Sink&(uint64_t total_bytes)>& open_sink) const;
   static std::unique_ptr<ReplayBuffer> load(Source& source);
 
  private:

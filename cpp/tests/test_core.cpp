@@ -114,9 +114,13 @@ void test_buffer_round_trip(SamplerKind sampler) {
       buffer->update_priorities(16, ids.data(), errors.data());
     }
   }
-  std::vector<uint8_t> bytes(buffer->checkpoint_bytes());
-  MemorySink sink(bytes.data(), bytes.size());
-  buffer->save(sink);
+  std::vector<uint8_t> bytes;
+  std::unique_ptr<MemorySink> sink;
+  buffer->save([&](uint64_t total_bytes) -> Sink& {
+    bytes.resize(total_bytes);
+    sink = std::make_unique<MemorySink>(bytes.data(), bytes.size());
+    return *sink;
+  });
   MemorySource source(bytes.data(), bytes.size());
   auto loaded = ReplayBuffer::load(source);
   for (int round = 0; round < 5; ++round) {
