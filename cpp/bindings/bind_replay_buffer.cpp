@@ -286,12 +286,15 @@ class PyReplay {
 }  // namespace
 
 void bind_replay_buffer(py::module_& m) {
+  const ReplayConfig defaults;  // the sampler options' defaults live in one place: ReplayConfig
   py::class_<PyReplay>(m, "ReplayCore", "The C++ replay buffer behind replaycore's buffer classes.")
       .def(py::init<const std::string&, int64_t, const Shape&, const py::object&, int64_t, uint64_t,
                     std::shared_ptr<StateEncoder>, double, double, double, double, const std::string&, int, int>(),
            py::arg("sampler"), py::arg("capacity"), py::arg("obs_shape"), py::arg("obs_dtype"), py::arg("num_envs"),
-           py::arg("seed"), py::arg("encoder").none(true), py::arg("alpha"), py::arg("beta"), py::arg("eps"),
-           py::arg("mix_ratio"), py::arg("mix_with"), py::arg("n_initial"), py::arg("max_predecessors"))
+           py::arg("seed"), py::arg("encoder").none(true), py::arg("alpha") = defaults.alpha,
+           py::arg("beta") = defaults.beta, py::arg("eps") = defaults.eps, py::arg("mix_ratio") = defaults.mix_ratio,
+           py::arg("mix_with") = std::string(defaults.mix_with == MixWith::prioritized ? "prioritized" : "uniform"),
+           py::arg("n_initial") = defaults.n_initial, py::arg("max_predecessors") = defaults.max_predecessors)
       .def("add", &PyReplay::add, py::arg("obs"), py::arg("action"), py::arg("reward"), py::arg("next_obs"),
            py::arg("terminated"), py::arg("truncated") = false)
       .def("add_batch", &PyReplay::add_batch, py::arg("obs"), py::arg("action"), py::arg("reward"),

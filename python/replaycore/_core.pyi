@@ -67,13 +67,13 @@ class ReplayCore(metaclass=_Pybind11Type):
         num_envs: _Int,
         seed: _Int,
         encoder: StateEncoder | None,
-        alpha: _Float,
-        beta: _Float,
-        eps: _Float,
-        mix_ratio: _Float,
-        mix_with: str,
-        n_initial: _Int,
-        max_predecessors: _Int,
+        alpha: _Float = 0.6,
+        beta: _Float = 0.4,
+        eps: _Float = 1e-06,
+        mix_ratio: _Float = 0.5,
+        mix_with: str = "prioritized",
+        n_initial: _Int = 8,
+        max_predecessors: _Int = 1,
     ) -> None: ...
     def add(
         self, obs: ArrayLike, action: _Int, reward: _Float, next_obs: ArrayLike, terminated: bool, truncated: bool = False

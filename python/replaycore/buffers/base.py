@@ -17,11 +17,6 @@ from replaycore.torch_output import TorchBatch, batch_to_torch  # imports torch 
 
 CountKind = Literal["transition", "state", "state_action"]
 
-# Defaults of the sampler options the core always takes; subclasses override what they use.
-_CORE_DEFAULTS: dict[str, Any] = dict(
-    alpha=0.6, beta=0.4, eps=1e-6, mix_ratio=0.5, mix_with="prioritized", n_initial=8, max_predecessors=1
-)
-
 
 class ReplayBuffer:
     """A fixed-capacity FIFO replay buffer with a C++ core.
@@ -82,7 +77,6 @@ class ReplayBuffer:
                 raise ValueError("encoder: must be None when track_states=False")
         elif encoder is None:
             encoder = RandomProjection(seed=seed)
-        options = {**_CORE_DEFAULTS, **(_options or {})}
         self._core = _core.ReplayCore(
             sampler=self.sampler,
             capacity=capacity,
@@ -91,7 +85,7 @@ class ReplayBuffer:
             num_envs=num_envs,
             seed=seed,
             encoder=encoder,
-            **options,
+            **(_options or {}),  # options not given keep the core's defaults
         )
 
     # -- adding ---------------------------------------------------------------------------
