@@ -36,7 +36,7 @@ MINIGRID_PAPER = TrainConfig(
     eval_episodes=100,
     eval_epsilon=0.01,
     observation="image",
-    # A snapshot of 1M 40x40x3 images (twice: obs and next_obs) is too large to write every
+    # A snapshot of 1M 40x40x3 images (4.8 GB, each frame stored once) is too large to write every
     # checkpoint, so a resumed paper run restarts with an empty buffer (documented).
     checkpoint_every=250_000,
     checkpoint_buffer=False,
