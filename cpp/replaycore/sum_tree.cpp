@@ -11,90 +11,121 @@ namespace replaycore {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-}
+constexpr size_t kFan = static_cast<size_t>(SumTree::kFanout);
+}  // namespace
 
-SumTree::SumTree(int64_t capacity) : capacity_(capacity), leaves_(1) {
+SumTree::SumTree(int64_t capacity) : capacity_(capacity) {
   if (capacity <= 0) throw std::invalid_argument("SumTree: capacity must be positive");
-  while (leaves_ < capacity) leaves_ *= 2;
-  // Pair p holds nodes 2p and 2p + 1; pair 0 holds the root (node 1) on side 1.
-  Siblings empty;
-  empty.sum[0] = empty.sum[1] = 0.0;
-  empty.min[0] = empty.min[1] = kInf;
-  assign_huge(pairs_, static_cast<size_t>(leaves_), empty);
-}
-
-void SumTree::update_parents(size_t node) {
-  for (size_t parent = node / 2; parent >= 1; parent /= 2) {
-    const Siblings& children = pairs_[parent];
-    Siblings& up = pairs_[parent / 2];
-    up.sum[parent % 2] = children.sum[0] + children.sum[1];
-    up.min[parent % 2] = std::min(children.min[0], children.min[1]);
+  // Level k has `nodes` nodes in ceil(nodes / 8) lines; those lines are the nodes of level k + 1.
+  level_line_.assign(1, 0);
+  size_t nodes = static_cast<size_t>(capacity);
+  for (int level = 0;; ++level) {
+    const size_t lines = (nodes + kFan - 1) / kFan;
+    level_line_.push_back(level_line_.back() + lines);
+    if (level >= 1 && nodes == 1) {
+      top_ = level;
+      break;
+    }
+    nodes = lines;
   }
+  Line zeros;
+  Line infinities;
+  std::fill(zeros.value, zeros.value + kFan, 0.0);
+  std::fill(infinities.value, infinities.value + kFan, kInf);
+  assign_huge(sums_, level_line_.back(), zeros);
+  assign_huge(mins_, level_line_.back() - level_line_[1], infinities);
 }
 
 void SumTree::set(int64_t index, double value) {
-  const size_t node = static_cast<size_t>(leaves_ + index);
-  pairs_[node / 2].sum[node % 2] = value;
-  pairs_[node / 2].min[node % 2] = value;
-  update_parents(node);
+  size_t n = static_cast<size_t>(index);
+  sums_[n / kFan].value[n % kFan] = value;
+  for (int level = 1; level <= top_; ++level) {
+    const size_t parent = n / kFan;  // its children, n's siblings, are line `parent` of level - 1
+    const double* s = sums_[level_line_[static_cast<size_t>(level) - 1] + parent].value;
+    const double sum = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
+    double low = kInf;
+    if (level == 1) {
+      for (size_t c = 0; c < kFan; ++c) low = std::min(low, s[c] > 0.0 ? s[c] : kInf);
+    } else {
+      const double* m = mins_[min_line(level - 1) + parent].value;
+      for (size_t c = 0; c < kFan; ++c) low = std::min(low, m[c]);
+    }
+    sums_[level_line_[static_cast<size_t>(level)] + parent / kFan].value[parent % kFan] = sum;
+    mins_[min_line(level) + parent / kFan].value[parent % kFan] = low;
+    n = parent;
+  }
 }
 
-void SumTree::clear(int64_t index) {
-  const size_t node = static_cast<size_t>(leaves_ + index);
-  pairs_[node / 2].sum[node % 2] = 0.0;
-  pairs_[node / 2].min[node % 2] = kInf;
-  update_parents(node);
+int SumTree::descend(const Line& children, double& mass) {
+  // Branch-free: the chosen child is the number of children whose prefix sum is <= mass
+  // (prefix sums never decrease, so they are exactly the ones before it). A zero child has
+  // the prefix of the child before it and so is never chosen. When mass reaches past the
+  // line (rounding), the last positive child is taken, and the cascade continues there.
+  double prefix = 0.0;
+  double before_chosen = 0.0;
+  double before_last_positive = 0.0;
+  int below = 0;
+  int last_positive = 0;
+  for (int c = 0; c < kFanout; ++c) {
+    const double value = children.value[c];
+    const double next = prefix + value;
+    const bool is_below = next <= mass;
+    below += is_below ? 1 : 0;
+    before_chosen = is_below ? next : before_chosen;
+    last_positive = value > 0.0 ? c : last_positive;
+    before_last_positive = value > 0.0 ? prefix : before_last_positive;
+    prefix = next;
+  }
+  if (below == kFanout) {
+    mass -= before_last_positive;
+    return last_positive;
+  }
+  mass -= before_chosen;
+  return below;
 }
 
 int64_t SumTree::find_prefix(double mass) const {
-  size_t node = 1;
-  while (node < static_cast<size_t>(leaves_)) {
-    const Siblings& children = pairs_[node];  // nodes 2 node and 2 node + 1
-    const double left_sum = children.sum[0];
-    // Go right only when the mass lies beyond the left subtree and the right subtree has mass;
-    // the second condition absorbs rounding at the upper end.
-    if (mass >= left_sum && children.sum[1] > 0.0) {
-      mass -= left_sum;
-      node = 2 * node + 1;
-    } else {
-      node = 2 * node;
-    }
+  size_t n = 0;  // the root, node 0 of the top level
+  for (int level = top_; level >= 1; --level) {
+    const Line& children = sums_[level_line_[static_cast<size_t>(level) - 1] + n];
+    n = n * kFan + static_cast<size_t>(descend(children, mass));
   }
-  return static_cast<int64_t>(node) - leaves_;
+  return static_cast<int64_t>(n);
 }
 
 void SumTree::find_prefix_batch(const double* masses, int64_t count, int64_t* leaves) const {
   constexpr int64_t kChunk = 32;
-  size_t node[kChunk];
+  size_t n[kChunk];
   double mass[kChunk];
-  const size_t first_leaf = static_cast<size_t>(leaves_);
   for (int64_t start = 0; start < count; start += kChunk) {
-    const int64_t n = std::min(count - start, kChunk);
-    for (int64_t i = 0; i < n; ++i) {
-      node[i] = 1;
+    const int64_t k = std::min(count - start, kChunk);
+    for (int64_t i = 0; i < k; ++i) {
+      n[i] = 0;
       mass[i] = masses[start + i];
     }
-    // The tree is complete, so every descent of a chunk is at the same depth.
-    while (node[0] < first_leaf) {
-      for (int64_t i = 0; i < n; ++i) {
-        const Siblings& children = pairs_[node[i]];
-        const double left_sum = children.sum[0];
-        if (mass[i] >= left_sum && children.sum[1] > 0.0) {  // exactly find_prefix's step
-          mass[i] -= left_sum;
-          node[i] = 2 * node[i] + 1;
-        } else {
-          node[i] = 2 * node[i];
-        }
-        if (node[i] < first_leaf) prefetch(&pairs_[node[i]]);
+    for (int level = top_; level >= 1; --level) {
+      const Line* children = sums_.data() + level_line_[static_cast<size_t>(level) - 1];
+      const Line* below = level >= 2 ? sums_.data() + level_line_[static_cast<size_t>(level) - 2] : nullptr;
+      for (int64_t i = 0; i < k; ++i) {  // exactly find_prefix's step, for every descent
+        n[i] = n[i] * kFan + static_cast<size_t>(descend(children[n[i]], mass[i]));
+        if (below) prefetch(below + n[i]);
       }
     }
-    for (int64_t i = 0; i < n; ++i) leaves[start + i] = static_cast<int64_t>(node[i]) - leaves_;
+    for (int64_t i = 0; i < k; ++i) leaves[start + i] = static_cast<int64_t>(n[i]);
   }
 }
 
 void SumTree::prefetch_path(int64_t index) const {
-  // The top 512 pairs (16 KiB) stay cached; request the levels below.
-  for (size_t node = static_cast<size_t>(leaves_ + index); node >= 1024; node /= 2) prefetch(&pairs_[node / 2]);
+  // Levels of at most 64 lines (4 KiB) stay cached; request the lines below them.
+  size_t n = static_cast<size_t>(index);
+  for (int level = 0; level < top_; ++level) {
+    const size_t lines = level_line_[static_cast<size_t>(level) + 1] - level_line_[static_cast<size_t>(level)];
+    if (lines <= 64) break;
+    const size_t line = n / kFan;
+    prefetch_for_write(&sums_[level_line_[static_cast<size_t>(level)] + line]);
+    if (level >= 1) prefetch_for_write(&mins_[min_line(level) + line]);
+    n = line;
+  }
 }
 
 }  // namespace replaycore

@@ -124,25 +124,32 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
                             float* rewards, bool* terminated, bool* truncated) const {
   const size_t bytes = static_cast<size_t>(frame_bytes_);
   // Random ids miss the cache: in chunks, first request every line a chunk needs (slot
-  // records and obs frames, then the next_obs frames the records point to), then copy, so
-  // the misses overlap. The chunk's lines (16 x 2 frames) stay within L1/L2. Each id's slot
-  // and frames are computed once (two divisions).
+  // records, obs frames, and the provisional next_obs frames (id + num_envs) % F that hold
+  // next_obs unless an episode ended), then copy, so the misses overlap. Only a next_obs the
+  // record moved to the pool waits for its record. The chunk's lines (16 x 2 frames) stay
+  // within L1/L2. Each id's slot and frames are computed once (three divisions).
   constexpr int64_t kChunk = 16;
   const Slot* record[kChunk];
   const uint8_t* obs_at[kChunk];
+  int64_t provisional[kChunk];
   const uint8_t* next_at[kChunk];
+  const uint64_t frames = static_cast<uint64_t>(num_frames_);
+  const uint64_t envs = static_cast<uint64_t>(num_envs_);
   for (int64_t start = 0; start < count; start += kChunk) {
     const int64_t n = std::min(count - start, kChunk);
     for (int64_t i = 0; i < n; ++i) {
       const uint64_t id = ids[start + i];
       record[i] = &slots_[static_cast<size_t>(slot_of(id))];
       obs_at[i] = obs_frame(id);
+      provisional[i] = static_cast<int64_t>((id + envs) % frames);
       prefetch(record[i]);
       if (obs) prefetch_range(obs_at[i], bytes);
+      if (next_obs) prefetch_range(frame_ptr(provisional[i]), bytes);
     }
     for (int64_t i = 0; i < n; ++i) {
-      next_at[i] = frame_ptr(record[i]->next_frame);
-      if (next_obs) prefetch_range(next_at[i], bytes);
+      const int64_t next_frame = record[i]->next_frame;
+      next_at[i] = frame_ptr(next_frame);
+      if (next_obs && next_frame != provisional[i]) prefetch_range(next_at[i], bytes);
     }
     for (int64_t i = 0; i < n; ++i) {
       const size_t row = static_cast<size_t>(start + i);

@@ -1,8 +1,10 @@
 // C++ tests of the core without Python, for ctest and the sanitizer build
 // (scripts/sanitize.sh). Each check aborts with its location on failure.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -55,14 +57,58 @@ void test_sum_tree_prefix_search() {
   const double values[5] = {1.0, 0.0, 2.0, 0.5, 0.5};
   for (int i = 0; i < 5; ++i) tree.set(i, values[i]);
   CHECK(tree.total() == 4.0);
-  CHECK(tree.min() == 0.0);
+  CHECK(tree.min() == 0.5);  // a zero leaf cannot be drawn and is left out of the min
   CHECK(tree.find_prefix(0.0) == 0);
   CHECK(tree.find_prefix(0.999) == 0);
   CHECK(tree.find_prefix(1.0) == 2);  // skips the zero leaf
   CHECK(tree.find_prefix(3.2) == 3);
   CHECK(tree.find_prefix(3.9999) == 4);
-  tree.clear(1);
-  CHECK(tree.min() == 0.5);
+  tree.clear(3);
+  tree.clear(4);
+  CHECK(tree.min() == 1.0);
+  CHECK(tree.find_prefix(3.5) == 2);  // past the end (rounding): the last positive leaf
+}
+
+// Every level count around the fan-out (1, 8, 9, 64, 65 leaves, ...) against a linear scan,
+// with integer-valued leaves so that every prefix sum is exact.
+void test_sum_tree_matches_linear_scan() {
+  Rng rng(11);
+  for (const int64_t capacity : {1, 2, 8, 9, 63, 64, 65, 513, 5000}) {
+    SumTree tree(capacity);
+    std::vector<double> values(static_cast<size_t>(capacity), 0.0);
+    for (int step = 0; step < 3 * capacity; ++step) {
+      const int64_t i = static_cast<int64_t>(rng.below(static_cast<uint64_t>(capacity)));
+      values[static_cast<size_t>(i)] = rng.below(4) == 0 ? 0.0 : static_cast<double>(1 + rng.below(9));
+      tree.set(i, values[static_cast<size_t>(i)]);
+    }
+    double total = 0.0;
+    double low = std::numeric_limits<double>::infinity();
+    for (const double v : values) {
+      total += v;
+      if (v > 0.0) low = std::min(low, v);
+    }
+    CHECK(tree.total() == total);
+    CHECK(tree.min() == low);
+    if (total == 0.0) continue;
+    std::vector<double> masses;
+    std::vector<int64_t> expected;
+    double prefix = 0.0;
+    for (int64_t i = 0; i < capacity; ++i) {
+      const double v = values[static_cast<size_t>(i)];
+      if (v == 0.0) continue;
+      for (const double offset : {0.0, v / 2, v - 0.25}) {
+        masses.push_back(prefix + offset);
+        expected.push_back(i);
+      }
+      prefix += v;
+    }
+    std::vector<int64_t> batch(masses.size());
+    tree.find_prefix_batch(masses.data(), static_cast<int64_t>(masses.size()), batch.data());
+    for (size_t k = 0; k < masses.size(); ++k) {
+      CHECK(tree.find_prefix(masses[k]) == expected[k]);
+      CHECK(batch[k] == expected[k]);
+    }
+  }
 }
 
 void test_projection_is_exact_for_integer_observations() {
@@ -157,6 +203,7 @@ void test_buffer_round_trip(SamplerKind sampler) {
 int main() {
   test_key_index_stays_exact_under_random_churn();
   test_sum_tree_prefix_search();
+  test_sum_tree_matches_linear_scan();
   test_projection_is_exact_for_integer_observations();
   for (SamplerKind sampler : {SamplerKind::uniform, SamplerKind::prioritized, SamplerKind::topological,
                               SamplerKind::uniform_state, SamplerKind::uniform_state_action}) {
