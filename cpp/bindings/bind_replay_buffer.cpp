@@ -54,6 +54,35 @@ py::array_t<int64_t> id_column(py::handle value, const char* name) {
   return ids;
 }
 
+// The type sample() returns: replaycore.batch.Batch once registered (a tuple subclass with
+// seven fields), a plain tuple before. Held for the interpreter's lifetime, never released.
+PyTypeObject* batch_type = nullptr;
+
+void register_batch_type(const py::type& type) {
+  const auto* object = reinterpret_cast<PyTypeObject*>(type.ptr());
+  if (!PyType_IsSubtype(const_cast<PyTypeObject*>(object), &PyTuple_Type) || !py::hasattr(type, "_fields") ||
+      py::len(type.attr("_fields")) != 7) {
+    throw py::type_error("_register_batch_type: expected a named tuple type with 7 fields, got " +
+                         py::repr(type).cast<std::string>());
+  }
+  Py_INCREF(type.ptr());
+  batch_type = reinterpret_cast<PyTypeObject*>(type.ptr());
+}
+
+// The seven sample() arrays as one batch_type instance, built in C (tuple.__new__), without
+// a Python-level constructor call.
+py::object make_batch(py::array fields[7]) {
+  PyObject* items = PyTuple_New(7);
+  if (items == nullptr) throw py::error_already_set();
+  for (int i = 0; i < 7; ++i) PyTuple_SET_ITEM(items, i, fields[i].release().ptr());
+  py::object tuple = py::reinterpret_steal<py::object>(items);
+  if (batch_type == nullptr) return tuple;
+  const py::tuple args = py::make_tuple(tuple);
+  PyObject* batch = PyTuple_Type.tp_new(batch_type, args.ptr(), nullptr);
+  if (batch == nullptr) throw py::error_already_set();
+  return py::reinterpret_steal<py::object>(batch);
+}
+
 const uint64_t* as_ids(const py::array_t<int64_t>& ids) { return reinterpret_cast<const uint64_t*>(ids.data()); }
 
 class PyReplay {
@@ -97,7 +126,7 @@ class PyReplay {
               d.data(), truncated.is_none() ? nullptr : t.data());
   }
 
-  py::tuple sample(int64_t batch_size) {
+  py::object sample(int64_t batch_size) {
     // The upper bound keeps a typo from allocating (and then writing) terabytes.
     constexpr int64_t kMaxBatch = int64_t{1} << 24;
     if (batch_size <= 0 || batch_size > kMaxBatch) {
@@ -129,7 +158,8 @@ class PyReplay {
       py::gil_scoped_release release;
       core_->sample(batch_size, out);
     }
-    return py::make_tuple(obs, actions, rewards, next_obs, terminated, weights, ids);
+    py::array fields[7] = {obs, actions, rewards, next_obs, terminated, weights, ids};  // Batch's field order
+    return make_batch(fields);
   }
 
   void update_priorities(py::handle index, py::handle td_error) {
@@ -286,6 +316,8 @@ class PyReplay {
 }  // namespace
 
 void bind_replay_buffer(py::module_& m) {
+  m.def("_register_batch_type", &register_batch_type, py::arg("batch_type"),
+        "Makes ReplayCore.sample return this 7-field named tuple type (replaycore.batch.Batch).");
   const ReplayConfig defaults;  // the sampler options' defaults live in one place: ReplayConfig
   py::class_<PyReplay>(m, "ReplayCore", "The C++ replay buffer behind replaycore's buffer classes.")
       .def(py::init<const std::string&, int64_t, const Shape&, const py::object&, int64_t, uint64_t,

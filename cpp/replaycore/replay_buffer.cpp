@@ -77,7 +77,7 @@ int64_t ReplayBuffer::size() const {
 }
 
 void ReplayBuffer::evict_oldest() {
-  const int64_t slot = ring_.slot_of(ring_.oldest_id());
+  const int64_t slot = ring_.oldest_slot();
   if (states_) {
     states_->erase(slot);
     state_actions_->erase(slot);
@@ -90,7 +90,7 @@ void ReplayBuffer::evict_oldest() {
 }
 
 void ReplayBuffer::index_new(uint64_t id, uint64_t state_key, uint64_t next_key) {
-  const int64_t slot = ring_.slot_of(id);
+  const int64_t slot = ring_.live_slot(id);
   ring_.replays(slot) = 0;
   if (states_) {
     states_->insert(slot, state_key);
@@ -213,7 +213,7 @@ void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
   // The ids' slots, once; request the state counters record_replays() increments, so their
   // misses overlap the gather's (the transition counter shares the slot's record).
   slot_scratch_.resize(static_cast<size_t>(count));
-  for (int64_t i = 0; i < count; ++i) slot_scratch_[static_cast<size_t>(i)] = ring_.slot_of(out.ids[i]);
+  for (int64_t i = 0; i < count; ++i) slot_scratch_[static_cast<size_t>(i)] = ring_.live_slot(out.ids[i]);
   if (states_) {
     for (int64_t i = 0; i < count; ++i) {
       states_->prefetch_slot(slot_scratch_[static_cast<size_t>(i)]);
@@ -252,9 +252,9 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const d
     }
   }
   if (!tree_) return;
-  for (int64_t i = 0; i < count; ++i) tree_->prefetch_path(ring_.slot_of(ids[i]));
+  for (int64_t i = 0; i < count; ++i) tree_->prefetch_path(ring_.live_slot(ids[i]));
   for (int64_t i = 0; i < count; ++i) {
-    const int64_t slot = ring_.slot_of(ids[i]);
+    const int64_t slot = ring_.live_slot(ids[i]);
     const double priority = std::fabs(td_errors[i]) + config_.eps;
     priorities_[static_cast<size_t>(slot)] = priority;
     tree_->set(slot, std::pow(priority, config_.alpha));

@@ -41,10 +41,8 @@ TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t nu
 
 uint64_t TransitionRing::id_of_slot(int64_t slot) const {
   const uint64_t cap = static_cast<uint64_t>(capacity_);
-  const uint64_t oldest = oldest_id();
-  const uint64_t base = oldest % cap;  // the oldest id's slot
   const uint64_t s = static_cast<uint64_t>(slot);
-  return oldest + (s >= base ? s - base : s + cap - base);
+  return oldest_id() + (s >= oldest_slot_ ? s - oldest_slot_ : s + cap - oldest_slot_);
 }
 
 int64_t TransitionRing::take_pool_frame() {
@@ -75,9 +73,11 @@ const uint8_t* TransitionRing::next_obs_frame(uint64_t id) const {
 uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int64_t action, float reward,
                                 bool terminated, bool truncated, bool* obs_shared) {
   const uint64_t id = total_;
-  const int64_t slot = slot_of(id);
+  const bool evicts = full();
+  // The new id's slot and frame follow the oldest's (no divisions): when full it takes the
+  // evicted oldest slot; otherwise oldest_id() is 0 and the slot is id itself.
+  const int64_t slot = evicts ? static_cast<int64_t>(oldest_slot_) : static_cast<int64_t>(id);
   const size_t bytes = static_cast<size_t>(frame_bytes_);
-  const uint64_t frames = static_cast<uint64_t>(num_frames_);
   const uint64_t envs = static_cast<uint64_t>(num_envs_);
 
   if (full()) {  // evict the oldest transition, which lives in this slot
@@ -91,10 +91,10 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
 
   // Frame of this obs: holds the provisional next_obs of transition id - num_envs, which
   // stays live after this append iff size_after > num_envs.
-  const int64_t obs_frame = static_cast<int64_t>(id % frames);
+  const int64_t obs_frame = wrap(oldest_frame_ + static_cast<uint64_t>(size_), num_frames_);
   bool shared = false;
   if (id >= envs && size_after > num_envs_) {
-    const int64_t previous_slot = slot_of(id - envs);
+    const int64_t previous_slot = wrap(static_cast<uint64_t>(slot + capacity_) - envs, capacity_);
     if (std::memcmp(ring_frame(obs_frame), obs, bytes) == 0) {
       shared = true;
     } else {
@@ -106,7 +106,7 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   if (!shared) std::memcpy(ring_frame(obs_frame), obs, bytes);
 
   // Frame for next_obs: it held the obs of the transition just evicted (or nothing yet).
-  const int64_t next_frame = static_cast<int64_t>((id + envs) % frames);
+  const int64_t next_frame = wrap(static_cast<uint64_t>(obs_frame) + envs, num_frames_);
   std::memcpy(ring_frame(next_frame), next_obs, bytes);
   Slot& record = slots_[static_cast<size_t>(slot)];
   record.next_frame = next_frame;
@@ -116,6 +116,10 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   record.truncated = truncated ? 1 : 0;
   ++total_;
   size_ = size_after;
+  if (evicts) {
+    oldest_slot_ = static_cast<uint64_t>(wrap(oldest_slot_ + 1, capacity_));
+    oldest_frame_ = static_cast<uint64_t>(wrap(oldest_frame_ + 1, num_frames_));
+  }
   if (obs_shared) *obs_shared = shared;
   return id;
 }
@@ -127,21 +131,21 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
   // records, obs frames, and the provisional next_obs frames (id + num_envs) % F that hold
   // next_obs unless an episode ended), then copy, so the misses overlap. Only a next_obs the
   // record moved to the pool waits for its record. The chunk's lines (16 x 2 frames) stay
-  // within L1/L2. Each id's slot and frames are computed once (three divisions).
+  // within L1/L2. Each id's slot and frames are computed once, without a division.
   constexpr int64_t kChunk = 16;
   const Slot* record[kChunk];
   const uint8_t* obs_at[kChunk];
   int64_t provisional[kChunk];
   const uint8_t* next_at[kChunk];
-  const uint64_t frames = static_cast<uint64_t>(num_frames_);
   const uint64_t envs = static_cast<uint64_t>(num_envs_);
   for (int64_t start = 0; start < count; start += kChunk) {
     const int64_t n = std::min(count - start, kChunk);
     for (int64_t i = 0; i < n; ++i) {
       const uint64_t id = ids[start + i];
-      record[i] = &slots_[static_cast<size_t>(slot_of(id))];
-      obs_at[i] = obs_frame(id);
-      provisional[i] = static_cast<int64_t>((id + envs) % frames);
+      const int64_t frame = live_frame(id);
+      record[i] = &slots_[static_cast<size_t>(live_slot(id))];
+      obs_at[i] = frame_ptr(frame);
+      provisional[i] = wrap(static_cast<uint64_t>(frame) + envs, num_frames_);
       prefetch(record[i]);
       if (obs) prefetch_range(obs_at[i], bytes);
       if (next_obs) prefetch_range(frame_ptr(provisional[i]), bytes);
@@ -218,6 +222,8 @@ void TransitionRing::load(Reader& in) {
   }
   size_ = size;
   total_ = total;
+  oldest_slot_ = oldest_id() % static_cast<uint64_t>(capacity_);
+  oldest_frame_ = oldest_id() % static_cast<uint64_t>(num_frames_);
   for (size_t i = 0; i < cap; ++i) {
     Slot& record = slots_[i];
     record.next_frame = next_frame[i];

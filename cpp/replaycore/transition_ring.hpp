@@ -36,6 +36,11 @@ class TransitionRing {
   uint64_t oldest_id() const { return total_ - static_cast<uint64_t>(size_); }
   bool is_live(uint64_t id) const { return id < total_ && id >= oldest_id(); }
   int64_t slot_of(uint64_t id) const { return static_cast<int64_t>(id % static_cast<uint64_t>(capacity_)); }
+  // slot_of(id) and the obs frame of a live id (oldest_id() <= id < total_added()) without a
+  // division: offsets from the oldest id's slot and frame, which append() keeps.
+  int64_t live_slot(uint64_t id) const { return wrap(oldest_slot_ + (id - oldest_id()), capacity_); }
+  int64_t live_frame(uint64_t id) const { return wrap(oldest_frame_ + (id - oldest_id()), num_frames_); }
+  int64_t oldest_slot() const { return static_cast<int64_t>(oldest_slot_); }
   // The live id held in `slot` (requires slot < size()).
   uint64_t id_of_slot(int64_t slot) const;
 
@@ -74,6 +79,11 @@ class TransitionRing {
  private:
   uint8_t* ring_frame(int64_t frame) { return frames_.get() + frame * frame_bytes_; }
   const uint8_t* frame_ptr(int64_t frame_ref) const;
+  // x mod m for 0 <= x < 2m: a compare instead of a division.
+  static int64_t wrap(uint64_t x, int64_t m) {
+    const uint64_t modulus = static_cast<uint64_t>(m);
+    return static_cast<int64_t>(x >= modulus ? x - modulus : x);
+  }
   int64_t take_pool_frame();
 
   int64_t capacity_;
@@ -82,6 +92,8 @@ class TransitionRing {
   int64_t num_frames_;  // F = capacity + num_envs
   int64_t size_ = 0;
   uint64_t total_ = 0;
+  uint64_t oldest_slot_ = 0;   // oldest_id() % capacity
+  uint64_t oldest_frame_ = 0;  // oldest_id() % F
 
   // Left uninitialised so untouched pages cost no resident memory.
   std::unique_ptr<uint8_t[]> frames_;

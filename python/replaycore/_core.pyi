@@ -14,7 +14,8 @@ from numpy.typing import ArrayLike, NDArray
 _Int = SupportsInt | SupportsIndex
 _Float = SupportsFloat | SupportsIndex
 
-# (obs, action, reward, next_obs, terminated, weight, index), as replaycore.Batch.
+# (obs, action, reward, next_obs, terminated, weight, index): a replaycore.Batch once
+# _register_batch_type(Batch) ran (replaycore.buffers.base does it on import).
 _Sample = tuple[
     NDArray[Any], NDArray[np.int64], NDArray[np.float32], NDArray[Any], NDArray[np.bool_], NDArray[np.float32],
     NDArray[np.int64],
@@ -141,3 +142,6 @@ class ReplayCore(metaclass=_Pybind11Type):
     def observation_bytes(self) -> int: ...
     @property
     def encoder(self) -> StateEncoder | None: ...
+
+def _register_batch_type(batch_type: type) -> None:
+    """Makes ReplayCore.sample return this 7-field named tuple type (replaycore.batch.Batch)."""

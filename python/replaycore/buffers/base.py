@@ -15,6 +15,9 @@ from replaycore.batch import Batch, Transitions
 from replaycore.encoders import RandomProjection, StateEncoder
 from replaycore.torch_output import TorchBatch, batch_to_torch  # imports torch only when used
 
+# The core builds sample()'s Batch itself: no Python-level constructor call per sample.
+_core._register_batch_type(Batch)
+
 CountKind = Literal["transition", "state", "state_action"]
 
 
@@ -125,7 +128,7 @@ class ReplayBuffer:
         torch tensors on it (:func:`replaycore.torch_output.batch_to_torch`: no copy on the CPU,
         pinned memory and a non-blocking transfer for CUDA); ``index`` stays numpy.
         """
-        batch = Batch(*self._core.sample(batch_size))
+        batch: Batch = self._core.sample(batch_size)  # a Batch, built by the core (registered below)
         return batch if device is None else batch_to_torch(batch, device)
 
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
