@@ -94,8 +94,6 @@ void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots) const {
   }
 }
 
-void KeyIndex::prefetch_slot(int64_t slot) const { prefetch(&bucket_of_slot_[static_cast<size_t>(slot)]); }
-
 int64_t KeyIndex::draw_slot_in(int32_t bucket, Rng& rng) const {
   const auto& slots = buckets_[static_cast<size_t>(bucket)].slots;
   return slots[static_cast<size_t>(rng.below(slots.size()))];
@@ -111,10 +109,6 @@ uint64_t KeyIndex::key_at(int64_t dense_position) const {
 
 void KeyIndex::copy_keys(uint64_t* out) const {
   for (size_t i = 0; i < dense_.size(); ++i) out[i] = buckets_[static_cast<size_t>(dense_[i])].key;
-}
-
-void KeyIndex::copy_replay_counts(int64_t* out) const {
-  for (size_t i = 0; i < dense_.size(); ++i) out[i] = buckets_[static_cast<size_t>(dense_[i])].replays;
 }
 
 void KeyIndex::save(Writer& out) const {

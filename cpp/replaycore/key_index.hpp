@@ -11,7 +11,7 @@
 // a uniform draw over keys, then over the slots of that key, is O(1).
 //
 // Used for the USR state index, the USAR state-action index, TER's terminal set and the two
-// levels of TER's reverse graph. Each bucket also carries a replay counter.
+// levels of TER's reverse graph. Each bucket also carries the replays its departed slots credited.
 #include <cstdint>
 #include <vector>
 
@@ -55,12 +55,24 @@ class KeyIndex {
   uint64_t key_at(int64_t dense_position) const;
   const std::vector<int32_t>& slots_of(int32_t bucket) const { return buckets_[static_cast<size_t>(bucket)].slots; }
 
-  void record_replay(int64_t slot) { ++buckets_[static_cast<size_t>(bucket_of_slot(slot))].replays; }
-  // Hints the cache line record_replay(slot) reads first.
-  void prefetch_slot(int64_t slot) const;
+  // Replay counters are derived, so sampling never touches the index: a key's count is what
+  // its slots carried away when they left (credit_replays, called before erase) plus the
+  // current counts of its present slots, read from the caller's per-slot counters.
+  void credit_replays(int64_t slot, int64_t replays) {
+    buckets_[static_cast<size_t>(bucket_of_slot(slot))].replays += replays;
+  }
   // One entry per present key, in dense order.
   void copy_keys(uint64_t* out) const;
-  void copy_replay_counts(int64_t* out) const;
+  // slot_replays(slot) -> the present slot's own count. O(slots + keys).
+  template <typename SlotReplays>
+  void copy_replay_counts(int64_t* out, SlotReplays&& slot_replays) const {
+    for (size_t i = 0; i < dense_.size(); ++i) {
+      const Bucket& bucket = buckets_[static_cast<size_t>(dense_[i])];
+      int64_t total = bucket.replays;
+      for (const int32_t slot : bucket.slots) total += slot_replays(static_cast<int64_t>(slot));
+      out[i] = total;
+    }
+  }
 
   // Exact state, so that draws after a load equal draws without the save. O(slots + keys).
   void save(Writer& out) const;
@@ -70,7 +82,7 @@ class KeyIndex {
   struct Bucket {
     uint64_t key = 0;
     int32_t dense_pos = kAbsent;
-    int64_t replays = 0;
+    int64_t replays = 0;  // credited by slots that left (see credit_replays)
     std::vector<int32_t> slots;
   };
 

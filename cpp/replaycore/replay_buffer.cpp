@@ -79,6 +79,9 @@ int64_t ReplayBuffer::size() const {
 void ReplayBuffer::evict_oldest() {
   const int64_t slot = ring_.oldest_slot();
   if (states_) {
+    const int64_t replays = ring_.replays(slot);  // the state counters keep what it was replayed
+    states_->credit_replays(slot, replays);
+    state_actions_->credit_replays(slot, replays);
     states_->erase(slot);
     state_actions_->erase(slot);
   }
@@ -150,11 +153,14 @@ void ReplayBuffer::draw_prioritized(int64_t count, uint64_t* ids, float* weights
   }
   tree_->find_prefix_batch(mass_scratch_.data(), count, slot_scratch_.data());
   // w_i = (N P(i))^-beta / max_j (N P(j))^-beta = (p_i^alpha / min_j p_j^alpha)^-beta.
+  // The weights are float32, so they are computed in float (powf, within an ulp or two of
+  // the double formula rounded to float, and about twice as fast).
   const double min_leaf = tree_->min();
+  const float exponent = static_cast<float>(-config_.beta);
   for (int64_t i = 0; i < count; ++i) {
     const int64_t slot = slot_scratch_[static_cast<size_t>(i)];
     ids[i] = ring_.id_of_slot(slot);
-    weights[i] = static_cast<float>(std::pow(tree_->get(slot) / min_leaf, -config_.beta));
+    weights[i] = std::pow(static_cast<float>(tree_->get(slot) / min_leaf), exponent);
   }
 }
 
@@ -195,14 +201,8 @@ void ReplayBuffer::draw(int64_t count, uint64_t* ids, float* weights) {
 }
 
 void ReplayBuffer::record_replays(int64_t count, const int64_t* slots) {
-  for (int64_t i = 0; i < count; ++i) {
-    const int64_t slot = slots[i];
-    ++ring_.replays(slot);
-    if (states_) {
-      states_->record_replay(slot);
-      state_actions_->record_replay(slot);
-    }
-  }
+  // Only the transition counters: state and state-action counts derive from them (KeyIndex).
+  for (int64_t i = 0; i < count; ++i) ++ring_.replays(slots[i]);
 }
 
 void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
@@ -210,16 +210,9 @@ void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
   Lock lock(mutex_);
   if (ring_.size() == 0) throw std::invalid_argument("cannot sample from an empty buffer; add transitions first");
   draw(count, out.ids, out.weights);
-  // The ids' slots, once; request the state counters record_replays() increments, so their
-  // misses overlap the gather's (the transition counter shares the slot's record).
+  // The ids' slots, once; the replay counters live in the slot records the gather reads.
   slot_scratch_.resize(static_cast<size_t>(count));
   for (int64_t i = 0; i < count; ++i) slot_scratch_[static_cast<size_t>(i)] = ring_.live_slot(out.ids[i]);
-  if (states_) {
-    for (int64_t i = 0; i < count; ++i) {
-      states_->prefetch_slot(slot_scratch_[static_cast<size_t>(i)]);
-      state_actions_->prefetch_slot(slot_scratch_[static_cast<size_t>(i)]);
-    }
-  }
   ring_.gather(out.ids, count, out.obs, out.next_obs, out.actions, out.rewards, out.terminated, nullptr);
   record_replays(count, slot_scratch_.data());
 }
@@ -252,14 +245,20 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const d
     }
   }
   if (!tree_) return;
-  for (int64_t i = 0; i < count; ++i) tree_->prefetch_path(ring_.live_slot(ids[i]));
-  for (int64_t i = 0; i < count; ++i) {
-    const int64_t slot = ring_.live_slot(ids[i]);
+  const size_t n = static_cast<size_t>(count);
+  slot_scratch_.resize(n);
+  leaf_scratch_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    slot_scratch_[i] = ring_.live_slot(ids[i]);
+    tree_->prefetch_path(slot_scratch_[i]);
+  }
+  for (size_t i = 0; i < n; ++i) {
     const double priority = std::fabs(td_errors[i]) + config_.eps;
-    priorities_[static_cast<size_t>(slot)] = priority;
-    tree_->set(slot, std::pow(priority, config_.alpha));
+    priorities_[static_cast<size_t>(slot_scratch_[i])] = priority;
+    leaf_scratch_[i] = std::pow(priority, config_.alpha);
     if (priority > max_priority_) max_priority_ = priority;
   }
+  tree_->set_batch(slot_scratch_.data(), leaf_scratch_.data(), count);
 }
 
 double ReplayBuffer::beta() const {
@@ -358,7 +357,7 @@ void ReplayBuffer::copy_replay_counts(CountKind kind, int64_t* out) const {
     }
     return;
   }
-  index_for(kind).copy_replay_counts(out);
+  index_for(kind).copy_replay_counts(out, [this](int64_t slot) { return ring_.replays(slot); });
 }
 
 void ReplayBuffer::copy_keys(CountKind kind, uint64_t* out) const {

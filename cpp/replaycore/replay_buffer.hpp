@@ -171,6 +171,7 @@ class ReplayBuffer {
   std::vector<uint64_t> next_key_scratch_;
   std::vector<uint64_t> id_scratch_;
   std::vector<double> mass_scratch_;
+  std::vector<double> leaf_scratch_;  // update_priorities: p^alpha per updated slot
   std::vector<int64_t> slot_scratch_;
   mutable std::mutex mutex_;
 };

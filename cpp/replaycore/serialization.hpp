@@ -17,7 +17,8 @@
 namespace replaycore {
 
 constexpr char kCheckpointMagic[8] = {'R', 'P', 'L', 'Y', 'C', 'O', 'R', 'E'};
-constexpr uint32_t kCheckpointVersion = 1;
+// 2: key buckets hold the replays credited by departed slots, not a running count.
+constexpr uint32_t kCheckpointVersion = 2;
 constexpr size_t kCheckpointHeaderBytes = 8 + 4 + 8;
 constexpr size_t kCheckpointTrailerBytes = 8;
 

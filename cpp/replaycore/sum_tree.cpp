@@ -36,51 +36,78 @@ SumTree::SumTree(int64_t capacity) : capacity_(capacity) {
   assign_huge(mins_, level_line_.back() - level_line_[1], infinities);
 }
 
+namespace {
+// Pairwise reductions of a line's eight values: trees of depth 3 rather than chains of 7.
+inline double sum8(const double* v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
+inline double min8(const double* v) {
+  return std::min(std::min(std::min(v[0], v[1]), std::min(v[2], v[3])),
+                  std::min(std::min(v[4], v[5]), std::min(v[6], v[7])));
+}
+}  // namespace
+
+inline void SumTree::refresh(int level, size_t parent) {
+  // parent's children are line `parent` of level - 1.
+  const double* children = sums_[level_line_[static_cast<size_t>(level) - 1] + parent].value;
+  double low;
+  if (level == 1) {
+    double positive[kFan];  // zero leaves count +inf in the min
+    for (size_t c = 0; c < kFan; ++c) positive[c] = children[c] > 0.0 ? children[c] : kInf;
+    low = min8(positive);
+  } else {
+    low = min8(mins_[min_line(level - 1) + parent].value);
+  }
+  sums_[level_line_[static_cast<size_t>(level)] + parent / kFan].value[parent % kFan] = sum8(children);
+  mins_[min_line(level) + parent / kFan].value[parent % kFan] = low;
+}
+
 void SumTree::set(int64_t index, double value) {
   size_t n = static_cast<size_t>(index);
   sums_[n / kFan].value[n % kFan] = value;
   for (int level = 1; level <= top_; ++level) {
-    const size_t parent = n / kFan;  // its children, n's siblings, are line `parent` of level - 1
-    const double* s = sums_[level_line_[static_cast<size_t>(level) - 1] + parent].value;
-    const double sum = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
-    double low = kInf;
-    if (level == 1) {
-      for (size_t c = 0; c < kFan; ++c) low = std::min(low, s[c] > 0.0 ? s[c] : kInf);
-    } else {
-      const double* m = mins_[min_line(level - 1) + parent].value;
-      for (size_t c = 0; c < kFan; ++c) low = std::min(low, m[c]);
+    n /= kFan;
+    refresh(level, n);
+  }
+}
+
+void SumTree::set_batch(const int64_t* indices, const double* values, int64_t count) {
+  constexpr int64_t kChunk = 32;
+  size_t n[kChunk];
+  for (int64_t start = 0; start < count; start += kChunk) {
+    const int64_t k = std::min(count - start, kChunk);
+    for (int64_t i = 0; i < k; ++i) {
+      n[i] = static_cast<size_t>(indices[start + i]);
+      sums_[n[i] / kFan].value[n[i] % kFan] = values[start + i];
     }
-    sums_[level_line_[static_cast<size_t>(level)] + parent / kFan].value[parent % kFan] = sum;
-    mins_[min_line(level) + parent / kFan].value[parent % kFan] = low;
-    n = parent;
+    // Level by level: the refreshes of one level read only the finished level below, so
+    // they are independent and overlap. A node shared by several paths is recomputed once
+    // per path, each time from the same children, to the same value.
+    for (int level = 1; level <= top_; ++level) {
+      for (int64_t i = 0; i < k; ++i) {
+        n[i] /= kFan;
+        refresh(level, n[i]);
+      }
+    }
   }
 }
 
 int SumTree::descend(const Line& children, double& mass) {
-  // Branch-free: the chosen child is the number of children whose prefix sum is <= mass
-  // (prefix sums never decrease, so they are exactly the ones before it). A zero child has
-  // the prefix of the child before it and so is never chosen. When mass reaches past the
-  // line (rounding), the last positive child is taken, and the cascade continues there.
-  double prefix = 0.0;
-  double before_chosen = 0.0;
-  double before_last_positive = 0.0;
+  // The chosen child is the number of children whose prefix sum is <= mass (prefix sums never
+  // decrease, so they are exactly the children before it): eight independent compares, no
+  // data-dependent branch. A zero child has the prefix of the child before it and so is
+  // never chosen. When mass reaches past the line (rounding, rare), the last positive child
+  // is taken, and the cascade continues below it.
+  double prefix[kFanout + 1];
+  prefix[0] = 0.0;
   int below = 0;
-  int last_positive = 0;
   for (int c = 0; c < kFanout; ++c) {
-    const double value = children.value[c];
-    const double next = prefix + value;
-    const bool is_below = next <= mass;
-    below += is_below ? 1 : 0;
-    before_chosen = is_below ? next : before_chosen;
-    last_positive = value > 0.0 ? c : last_positive;
-    before_last_positive = value > 0.0 ? prefix : before_last_positive;
-    prefix = next;
+    prefix[c + 1] = prefix[c] + children.value[c];
+    below += prefix[c + 1] <= mass ? 1 : 0;
   }
   if (below == kFanout) {
-    mass -= before_last_positive;
-    return last_positive;
+    below = kFanout - 1;
+    while (below > 0 && !(children.value[below] > 0.0)) --below;
   }
-  mass -= before_chosen;
+  mass -= prefix[below];
   return below;
 }
 

@@ -26,6 +26,9 @@ class SumTree {
   explicit SumTree(int64_t capacity);
 
   void set(int64_t index, double value);  // value >= 0
+  // set() of each (indices[i], values[i]) in order (a repeated index keeps its last value),
+  // with the paths refreshed level by level together: O(count log8 n).
+  void set_batch(const int64_t* indices, const double* values, int64_t count);
   void clear(int64_t index) { set(index, 0.0); }
   double get(int64_t index) const { return node(sums_, 0, static_cast<size_t>(index)); }
   double total() const { return sums_[level_line_[top_]].value[0]; }
@@ -47,6 +50,8 @@ class SumTree {
   // Child of a node's line that holds `mass`, with mass reduced by the children before it;
   // the last child with mass > 0 absorbs rounding at the upper end.
   static int descend(const Line& children, double& mass);
+  // Recomputes node `parent` of `level` (>= 1) from its eight children.
+  void refresh(int level, size_t parent);
   double node(const std::vector<Line>& lines, int level, size_t n) const {
     return lines[level_line_[static_cast<size_t>(level)] + n / kFanout].value[n % kFanout];
   }

@@ -76,10 +76,30 @@ void test_sum_tree_matches_linear_scan() {
   for (const int64_t capacity : {1, 2, 8, 9, 63, 64, 65, 513, 5000}) {
     SumTree tree(capacity);
     std::vector<double> values(static_cast<size_t>(capacity), 0.0);
+    std::vector<int64_t> batch_indices;
+    std::vector<double> batch_values;
     for (int step = 0; step < 3 * capacity; ++step) {
       const int64_t i = static_cast<int64_t>(rng.below(static_cast<uint64_t>(capacity)));
       values[static_cast<size_t>(i)] = rng.below(4) == 0 ? 0.0 : static_cast<double>(1 + rng.below(9));
-      tree.set(i, values[static_cast<size_t>(i)]);
+      if (rng.below(8) == 0) {
+        if (!batch_indices.empty()) {  // the pending batch first, so the last value wins
+          tree.set_batch(batch_indices.data(), batch_values.data(), static_cast<int64_t>(batch_indices.size()));
+          batch_indices.clear();
+          batch_values.clear();
+        }
+        tree.set(i, values[static_cast<size_t>(i)]);
+      } else {  // set_batch, in batches of up to ~20 (repeated indices keep their last value)
+        batch_indices.push_back(i);
+        batch_values.push_back(values[static_cast<size_t>(i)]);
+        if (rng.below(20) == 0) {
+          tree.set_batch(batch_indices.data(), batch_values.data(), static_cast<int64_t>(batch_indices.size()));
+          batch_indices.clear();
+          batch_values.clear();
+        }
+      }
+    }
+    if (!batch_indices.empty()) {
+      tree.set_batch(batch_indices.data(), batch_values.data(), static_cast<int64_t>(batch_indices.size()));
     }
     double total = 0.0;
     double low = std::numeric_limits<double>::infinity();
