@@ -25,8 +25,8 @@ def test_projection_matrix_is_gaussian_with_std_one_over_sqrt_dim():
     entries = encoder.matrix.ravel()
     assert encoder.matrix.shape == (4, 5000)
     assert stats.kstest(entries, "norm", args=(0, 0.5)).pvalue > 1e-3
-    # Entries sit on the 2^-20 grid that makes integer projections exact.
-    np.testing.assert_array_equal(entries * 2**20, np.round(entries * 2**20))
+    # Entries sit on the 2^-12 grid that makes integer projections exact.
+    np.testing.assert_array_equal(entries * 2**12, np.round(entries * 2**12))
 
 
 def test_same_seed_same_keys_and_different_seed_other_keys():

@@ -13,7 +13,7 @@
 namespace replaycore {
 
 namespace {
-constexpr double kEntryResolution = 1048576.0;  // 2^20: entries are multiples of 2^-20
+constexpr double kEntryResolution = 4096.0;  // 2^12: entries are multiples of 2^-12
 
 template <typename T>
 void to_double(const T* src, size_t n, double* dst) {
@@ -48,18 +48,15 @@ void RandomProjection::on_bind(int64_t features) {
       matrix_(r, c) = std::round(rng.normal() * stddev * kEntryResolution) / kEntryResolution;
     }
   }
-  // Integer form of the matrix for integer observations: entry * 2^20 = k, an integer, split
-  // as k = high * 2^15 + low with low in [0, 2^15), both int16 (requires |k| < 2^23).
+  // Integer form of the matrix for integer observations: entry * 2^12 = k, one int16 per
+  // entry (requires |k| < 2^15, i.e. |entry| < 8: 13.9 standard deviations at dim 3).
   integer_path_ = dim_ <= kMaxFastDim && features < (int64_t{1} << 22);
-  high_.assign(static_cast<size_t>(dim_) * static_cast<size_t>(features), 0);
-  low_.assign(high_.size(), 0);
+  weights_.assign(static_cast<size_t>(dim_) * static_cast<size_t>(features), 0);
   for (int r = 0; r < dim_; ++r) {
     for (int64_t c = 0; c < features; ++c) {
       const int64_t k = std::llround(matrix_(r, c) * kEntryResolution);
-      if (k >= (int64_t{1} << 23) || k <= -(int64_t{1} << 23)) integer_path_ = false;
-      const size_t at = static_cast<size_t>(r * features + c);
-      high_[at] = static_cast<int16_t>(k >> 15);  // floor division by 2^15
-      low_[at] = static_cast<int16_t>(k & 0x7FFF);
+      if (k >= (int64_t{1} << 15) || k < -(int64_t{1} << 15)) integer_path_ = false;
+      weights_[static_cast<size_t>(r * features + c)] = static_cast<int16_t>(k);
     }
   }
 }
@@ -72,35 +69,36 @@ uint64_t RandomProjection::key_of(const double* projected, int64_t stride) const
   return h;
 }
 
-void RandomProjection::encode_integers(const uint8_t* data, int64_t count, uint64_t* keys) const {
-  // sum_c k_c x_c in integers, exactly: x_c <= 255, so x * low < 255 * 2^15 and a block of 256
-  // such products fits int32 (2,139,029,760 < 2^31), as does a block of x * high
-  // (|high| <= 2^8). These int16 x uint8 dot products vectorise (pmaddwd). The exact sum
-  // times 2^-20 is the exact projection, which the double matrix product also computes
-  // exactly (see the header), so both give the same keys.
-  const int64_t features = this->features();
+namespace {
+// sum_c weights[c] * x[c], exactly: |weights| < 2^15 and x <= 255, so a product is < 2^23 and
+// a block of 256 of them fits int32; blocks add up in int64. The int16 x uint8 products
+// vectorise (pmaddwd). Compiled for AVX2 as well where the compiler can dispatch at run time.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+int64_t exact_dot(const int16_t* weights, const uint8_t* x, int64_t features) {
   constexpr int64_t kBlock = 256;
+  int64_t total = 0;
+  for (int64_t start = 0; start < features; start += kBlock) {
+    const int64_t end = std::min(features, start + kBlock);
+    int32_t block = 0;
+    for (int64_t c = start; c < end; ++c) block += static_cast<int32_t>(weights[c]) * static_cast<int32_t>(x[c]);
+    total += block;
+  }
+  return total;
+}
+}  // namespace
+
+void RandomProjection::encode_integers(const uint8_t* data, int64_t count, uint64_t* keys) const {
+  // The exact integer sum times 2^-12 is the exact projection, which the double matrix
+  // product also computes exactly (see the header), so both give the same keys.
+  const int64_t features = this->features();
   double projected[kMaxFastDim];
   for (int64_t i = 0; i < count; ++i) {
     const uint8_t* x = data + i * features;
     for (int r = 0; r < dim_; ++r) {
-      const int16_t* high = high_.data() + static_cast<size_t>(r) * static_cast<size_t>(features);
-      const int16_t* low = low_.data() + static_cast<size_t>(r) * static_cast<size_t>(features);
-      int64_t high_sum = 0;
-      int64_t low_sum = 0;
-      for (int64_t start = 0; start < features; start += kBlock) {
-        const int64_t end = std::min(features, start + kBlock);
-        int32_t h = 0;
-        int32_t l = 0;
-        for (int64_t c = start; c < end; ++c) {
-          h += static_cast<int32_t>(high[c]) * static_cast<int32_t>(x[c]);
-          l += static_cast<int32_t>(low[c]) * static_cast<int32_t>(x[c]);
-        }
-        high_sum += h;
-        low_sum += l;
-      }
-      const int64_t exact = high_sum * 32768 + low_sum;  // |exact| < 2^53 (features < 2^22)
-      projected[r] = static_cast<double>(exact) / kEntryResolution;
+      const int16_t* row = weights_.data() + static_cast<size_t>(r) * static_cast<size_t>(features);
+      projected[r] = static_cast<double>(exact_dot(row, x, features)) / kEntryResolution;  // |sum| < 2^53
     }
     keys[i] = key_of(projected, 1);
   }

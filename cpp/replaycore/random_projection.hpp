@@ -2,15 +2,18 @@
 // Random-projection state keys (as in the TER code): key = hash(round(P x, decimals)),
 // with P a seeded dim x features Gaussian matrix of standard deviation 1/sqrt(dim).
 //
-// Exactness: P's entries are rounded to multiples of 2^-20, so for integer-valued
+// Exactness: P's entries are rounded to multiples of 2^-12, so for integer-valued
 // observations (uint8, bool, and float32 holding small integers) every product and partial
-// sum is a dyadic rational that double holds exactly while features * 255 * 2^23 < 2^53.
+// sum is a dyadic rational that double holds exactly while features * 255 * 8 * 2^12 < 2^53
+// (|entries| < 8; any features < 2^30).
 // The projection is then independent of summation order, and the same observation gets the
 // same key whether it comes alone or inside a batch. For general float32 values the key is
 // subject to floating-point rounding; use ExactHash for discrete float observations.
 //
-// Cost: one (dim x features) * (features x chunk) matrix product per chunk of up to 256
-// observations, into bounded per-thread scratch.
+// Cost: for uint8 and bool observations, one exact int16 x uint8 dot product per matrix row
+// (dim x features multiply-adds per observation, vectorised); otherwise one (dim x features)
+// * (features x chunk) matrix product per chunk of up to 256 observations, into bounded
+// per-thread scratch.
 #include <Eigen/Dense>
 #include <cstdint>
 #include <vector>
@@ -46,9 +49,8 @@ class RandomProjection final : public StateEncoder {
   uint64_t seed_;
   double scale_;  // 10^decimals
   Eigen::MatrixXd matrix_;
-  bool integer_path_ = false;  // set by on_bind: dim <= kMaxFastDim, |entries| < 8, features < 2^22
-  std::vector<int16_t> high_;  // row-major: entry * 2^20 = high * 2^15 + low
-  std::vector<int16_t> low_;
+  bool integer_path_ = false;     // set by on_bind: dim <= kMaxFastDim, |entries| < 8, features < 2^22
+  std::vector<int16_t> weights_;  // row-major: entry * 2^12
 };
 
 }  // namespace replaycore

@@ -144,6 +144,12 @@ void test_projection_is_exact_for_integer_observations() {
     projection.encode(frames.data() + 4800 * i, ObsDtype::uint8, 1, &single);
     CHECK(single == batch[i]);
   }
+  // The integer dot product (uint8) and the double matrix product (float32 holding the same
+  // integers) are both exact, so they give the same keys.
+  std::vector<float> as_float(frames.begin(), frames.end());
+  uint64_t from_float[5];
+  projection.encode(as_float.data(), ObsDtype::float32, 5, from_float);
+  for (int i = 0; i < 5; ++i) CHECK(from_float[i] == batch[i]);
 }
 
 ReplayConfig config_for(SamplerKind sampler) {
