@@ -72,8 +72,9 @@ uint64_t RandomProjection::key_of(const double* projected, int64_t stride) const
 namespace {
 // sum_c weights[c] * x[c], exactly: |weights| < 2^15 and x <= 255, so a product is < 2^23 and
 // a block of 256 of them fits int32; blocks add up in int64. The int16 x uint8 products
-// vectorise (pmaddwd). Compiled for AVX2 as well where the compiler can dispatch at run time.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+// vectorise (pmaddwd). With GCC on x86-64 glibc also compiled for AVX2, picked at load time
+// (ifunc) on CPUs that have it.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__GLIBC__)
 __attribute__((target_clones("avx2", "default")))
 #endif
 int64_t exact_dot(const int16_t* weights, const uint8_t* x, int64_t features) {
