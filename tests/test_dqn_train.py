@@ -111,7 +111,12 @@ def test_finished_run_is_skipped_and_other_config_refused(tmp_path):
 
 def test_usr_learns_a_short_chain(tmp_path):
     # 8 states, deterministic: the optimal return is 1 - 0.01 * 6 = 0.94 (7 steps right).
-    config = TINY.replace(total_steps=3000, eps_decay_steps=1500, eval_every=1000, eval_episodes=5, eval_epsilon=0.0)
+    # With lr 3e-3 USR (and UER) learn it for each of the seeds 0-5; with lr 1e-3, 3,000 steps
+    # were enough for only three or four of them, so a change of sampling order could flip
+    # this test without anything being wrong.
+    config = TINY.replace(
+        total_steps=3000, eps_decay_steps=1500, eval_every=1000, eval_episodes=5, eval_epsilon=0.0, lr=3e-3
+    )
     result = train(chain_factory(8, noisy=False), "usr", config, out_dir=tmp_path, seed=0)
     assert result.final_eval_return == pytest.approx(0.94)
     rows = read_csv(tmp_path / "metrics.csv")

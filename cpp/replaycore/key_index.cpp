@@ -9,10 +9,10 @@
 
 namespace replaycore {
 
-KeyIndex::KeyIndex(int64_t capacity) {
+KeyIndex::KeyIndex(int64_t capacity, Removal removal) : removal_(removal) {
   if (capacity <= 0) throw std::invalid_argument("KeyIndex: capacity must be positive");
   assign_huge(bucket_of_slot_, static_cast<size_t>(capacity), kAbsent);
-  assign_huge(pos_in_bucket_, static_cast<size_t>(capacity), int32_t{0});
+  if (removal_ == Removal::any_order) assign_huge(pos_in_bucket_, static_cast<size_t>(capacity), int32_t{0});
 }
 
 static_assert(FlatKeyMap::kEmpty == KeyIndex::kAbsent, "find() returns the map's empty marker");
@@ -32,13 +32,14 @@ int32_t KeyIndex::insert(int64_t slot, uint64_t key, bool* created) {
     Bucket& bucket = buckets_[static_cast<size_t>(id)];
     bucket.key = key;
     bucket.replays = 0;
+    bucket.head = 0;
     bucket.dense_pos = static_cast<int32_t>(dense_.size());
     dense_.push_back(id);
     entry = id;
   }
   const int32_t id = entry;
   Bucket& bucket = buckets_[static_cast<size_t>(id)];
-  pos_in_bucket_[static_cast<size_t>(slot)] = static_cast<int32_t>(bucket.slots.size());
+  if (removal_ == Removal::any_order) pos_in_bucket_[static_cast<size_t>(slot)] = static_cast<int32_t>(bucket.slots.size());
   bucket.slots.push_back(static_cast<int32_t>(slot));
   bucket_of_slot_[static_cast<size_t>(slot)] = id;
   ++num_slots_;
@@ -49,12 +50,25 @@ int32_t KeyIndex::insert(int64_t slot, uint64_t key, bool* created) {
 int32_t KeyIndex::erase(int64_t slot, bool* removed) {
   const int32_t id = bucket_of_slot_[static_cast<size_t>(slot)];
   Bucket& bucket = buckets_[static_cast<size_t>(id)];
-  // Swap-remove the slot from its bucket and repoint the slot that moved into its place.
-  const int32_t pos = pos_in_bucket_[static_cast<size_t>(slot)];
-  const int32_t moved = bucket.slots.back();
-  bucket.slots[static_cast<size_t>(pos)] = moved;
-  pos_in_bucket_[static_cast<size_t>(moved)] = pos;
-  bucket.slots.pop_back();
+  if (removal_ == Removal::oldest_first) {
+    if (bucket.slots[static_cast<size_t>(bucket.head)] != slot) {
+      throw std::logic_error("KeyIndex: a slot left its bucket before an older one");
+    }
+    ++bucket.head;
+    // Compact once the dead prefix is at least as long as the live part: each compaction
+    // moves at most as many members as were erased since the last one (amortised O(1)).
+    if (2 * static_cast<size_t>(bucket.head) >= bucket.slots.size()) {
+      bucket.slots.erase(bucket.slots.begin(), bucket.slots.begin() + bucket.head);
+      bucket.head = 0;
+    }
+  } else {
+    // Swap-remove the slot from its bucket and repoint the slot that moved into its place.
+    const int32_t pos = pos_in_bucket_[static_cast<size_t>(slot)];
+    const int32_t moved = bucket.slots.back();
+    bucket.slots[static_cast<size_t>(pos)] = moved;
+    pos_in_bucket_[static_cast<size_t>(moved)] = pos;
+    bucket.slots.pop_back();
+  }
   bucket_of_slot_[static_cast<size_t>(slot)] = kAbsent;
   --num_slots_;
 
@@ -86,8 +100,8 @@ void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots) const {
     // Draw in draw_slot()'s order (key, then position); request each picked entry.
     for (int64_t i = 0; i < n; ++i) {
       const int32_t id = dense_[static_cast<size_t>(rng.below(dense_.size()))];
-      const auto& bucket_slots = buckets_[static_cast<size_t>(id)].slots;
-      picked[i] = bucket_slots.data() + rng.below(bucket_slots.size());
+      const Members members = members_of(id);
+      picked[i] = members.data + rng.below(members.size);
       prefetch(picked[i]);
     }
     for (int64_t i = 0; i < n; ++i) slots[start + i] = *picked[i];
@@ -95,8 +109,8 @@ void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots) const {
 }
 
 int64_t KeyIndex::draw_slot_in(int32_t bucket, Rng& rng) const {
-  const auto& slots = buckets_[static_cast<size_t>(bucket)].slots;
-  return slots[static_cast<size_t>(rng.below(slots.size()))];
+  const Members members = members_of(bucket);
+  return members.data[rng.below(members.size)];
 }
 
 int32_t KeyIndex::find(uint64_t key) const {
@@ -117,7 +131,11 @@ void KeyIndex::save(Writer& out) const {
     out.value(bucket.key);
     out.value(bucket.dense_pos);
     out.value(bucket.replays);
-    out.vector(bucket.slots);
+    // The present members only: draws index them from the head, so a loaded (compacted)
+    // bucket gives the same draws.
+    const Members members = members_of(static_cast<int32_t>(&bucket - buckets_.data()));
+    out.value<uint64_t>(members.size);
+    if (members.size > 0) out.bytes(members.data, members.size * sizeof(int32_t));
   }
   out.vector(free_buckets_);
   out.vector(dense_);

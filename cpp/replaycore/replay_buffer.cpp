@@ -56,8 +56,9 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEnco
   const int64_t n = config.capacity;
   if (encoder_) {
     encoder_->bind_features(element_count(config.obs_shape));
-    states_ = std::make_unique<KeyIndex>(n);
-    state_actions_ = std::make_unique<KeyIndex>(n);
+    // Eviction is FIFO, so slots leave every state (state-action) bucket oldest first.
+    states_ = std::make_unique<KeyIndex>(n, KeyIndex::Removal::oldest_first);
+    state_actions_ = std::make_unique<KeyIndex>(n, KeyIndex::Removal::oldest_first);
   }
   const bool topological = config.sampler == SamplerKind::topological;
   if (config.sampler == SamplerKind::prioritized || (topological && config.mix_with == MixWith::prioritized)) {
@@ -66,7 +67,7 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEnco
   }
   if (topological) {
     graph_ = std::make_unique<ReverseGraph>(n);
-    terminals_ = std::make_unique<KeyIndex>(n);
+    terminals_ = std::make_unique<KeyIndex>(n, KeyIndex::Removal::oldest_first);
     search_ = std::make_unique<TopologicalSearch>(config.n_initial, config.max_predecessors);
   }
 }

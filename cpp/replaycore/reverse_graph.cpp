@@ -13,7 +13,9 @@ uint64_t edge_key(uint64_t next_key, uint64_t state_key) { return hash_combine(n
 }  // namespace
 
 ReverseGraph::ReverseGraph(int64_t capacity)
-    : edges_(capacity), nodes_(capacity), state_key_of_slot_(static_cast<size_t>(capacity), 0) {}
+    : edges_(capacity, KeyIndex::Removal::oldest_first),  // transitions leave in FIFO order
+      nodes_(capacity),                                   // edges empty in any order
+      state_key_of_slot_(static_cast<size_t>(capacity), 0) {}
 
 void ReverseGraph::insert(int64_t slot, uint64_t state_key, uint64_t next_key) {
   bool new_edge = false;
@@ -30,25 +32,25 @@ void ReverseGraph::erase(int64_t slot) {
 
 int64_t ReverseGraph::in_degree(uint64_t key) const {
   const int32_t node = nodes_.find(key);
-  return node == KeyIndex::kAbsent ? 0 : static_cast<int64_t>(nodes_.slots_of(node).size());
+  return node == KeyIndex::kAbsent ? 0 : static_cast<int64_t>(nodes_.members_of(node).size);
 }
 
 void ReverseGraph::expand(uint64_t key, int max_predecessors, Rng& rng, std::vector<Predecessor>& out) const {
   const int32_t node = nodes_.find(key);
   if (node == KeyIndex::kAbsent) return;
-  const std::vector<int32_t>& incoming = nodes_.slots_of(node);  // edge bucket ids
-  const size_t degree = incoming.size();
+  const KeyIndex::Members incoming = nodes_.members_of(node);  // edge bucket ids
+  const size_t degree = incoming.size;
   const size_t take = std::min(degree, static_cast<size_t>(max_predecessors));
   auto emit = [&](int32_t edge) {
     const int64_t slot = edges_.draw_slot_in(edge, rng);
     out.push_back({state_key_of_slot(slot), slot});
   };
   if (take == 1) {
-    emit(incoming[static_cast<size_t>(rng.below(degree))]);
+    emit(incoming.data[rng.below(degree)]);
     return;
   }
   // Partial Fisher-Yates over a copy: `take` distinct edges, uniformly.
-  std::vector<int32_t> pool(incoming.begin(), incoming.end());
+  std::vector<int32_t> pool(incoming.data, incoming.data + degree);
   for (size_t i = 0; i < take; ++i) {
     const size_t j = i + static_cast<size_t>(rng.below(degree - i));
     std::swap(pool[i], pool[j]);
@@ -74,8 +76,8 @@ void ReverseGraph::expand_batch(const uint64_t* keys, int64_t count, int max_pre
   }
   for (int64_t i = 0; i < count; ++i) {  // a uniform incoming edge of each node
     if (node[i] == KeyIndex::kAbsent) continue;
-    const std::vector<int32_t>& incoming = nodes_.slots_of(node[i]);
-    picked[i] = incoming.data() + rng.below(incoming.size());
+    const KeyIndex::Members incoming = nodes_.members_of(node[i]);
+    picked[i] = incoming.data + rng.below(incoming.size);
     prefetch(picked[i]);
   }
   for (int64_t i = 0; i < count; ++i) {
@@ -85,8 +87,8 @@ void ReverseGraph::expand_batch(const uint64_t* keys, int64_t count, int max_pre
   }
   for (int64_t i = 0; i < count; ++i) {  // a uniform transition on that edge
     if (node[i] == KeyIndex::kAbsent) continue;
-    const std::vector<int32_t>& transitions = edges_.slots_of(edge[i]);
-    picked[i] = transitions.data() + rng.below(transitions.size());
+    const KeyIndex::Members transitions = edges_.members_of(edge[i]);
+    picked[i] = transitions.data + rng.below(transitions.size);
     prefetch(picked[i]);
   }
   for (int64_t i = 0; i < count; ++i) {

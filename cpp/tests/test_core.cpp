@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
 #include <cstring>
 #include <limits>
 #include <map>
 #include <memory>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -50,6 +52,53 @@ void test_key_index_stays_exact_under_random_churn() {
     CHECK(index.num_slots() == static_cast<int64_t>(model.size()));
     if (!model.empty()) CHECK(model.count(index.draw_slot(rng)) == 1);
   }
+}
+
+// A FIFO stream of slots (as the ring evicts them) through an oldest_first index: every
+// bucket's members stay exactly the live slots of its key, in order, through compactions;
+// draws are uniform over a key's members; leaving out of order is refused.
+void test_key_index_oldest_first_follows_a_fifo() {
+  Rng rng(4);
+  constexpr int64_t kCapacity = 50;
+  KeyIndex index(kCapacity, KeyIndex::Removal::oldest_first);
+  std::deque<std::pair<int64_t, uint64_t>> live;  // (slot, key), oldest first
+  for (int64_t id = 0; id < 20000; ++id) {
+    if (static_cast<int64_t>(live.size()) == kCapacity || (!live.empty() && rng.below(3) == 0)) {
+      index.erase(live.front().first);
+      live.pop_front();
+    }
+    if (static_cast<int64_t>(live.size()) < kCapacity) {
+      const int64_t slot = id % kCapacity;
+      if (index.contains(slot)) continue;  // still live from a lap ago: skip this id
+      const uint64_t key = rng.below(6);
+      index.insert(slot, key);
+      live.emplace_back(slot, key);
+    }
+    std::map<uint64_t, std::vector<int32_t>> expected;
+    for (const auto& [slot, key] : live) expected[key].push_back(static_cast<int32_t>(slot));
+    CHECK(index.num_keys() == static_cast<int64_t>(expected.size()));
+    for (const auto& [key, slots] : expected) {
+      const KeyIndex::Members members = index.members_of(index.find(key));
+      CHECK(std::vector<int32_t>(members.data, members.data + members.size) == slots);
+    }
+  }
+  // A slot with an older member in its bucket may not leave first.
+  std::set<uint64_t> seen;
+  int64_t younger = -1;
+  for (const auto& [slot, key] : live) {
+    if (!seen.insert(key).second) {
+      younger = slot;
+      break;
+    }
+  }
+  CHECK(younger >= 0);
+  bool refused = false;
+  try {
+    index.erase(younger);
+  } catch (const std::logic_error&) {
+    refused = true;
+  }
+  CHECK(refused);
 }
 
 void test_sum_tree_prefix_search() {
@@ -228,6 +277,7 @@ void test_buffer_round_trip(SamplerKind sampler) {
 
 int main() {
   test_key_index_stays_exact_under_random_churn();
+  test_key_index_oldest_first_follows_a_fifo();
   test_sum_tree_prefix_search();
   test_sum_tree_matches_linear_scan();
   test_projection_is_exact_for_integer_observations();
