@@ -8,6 +8,7 @@
 #include <string>
 
 #include "numpy_inputs.hpp"
+#include "sample_batches.hpp"
 #include "replaycore/replay_buffer.hpp"
 #include "replaycore/serialization.hpp"
 
@@ -54,35 +55,6 @@ py::array_t<int64_t> id_column(py::handle value, const char* name) {
   return ids;
 }
 
-// The type sample() returns: replaycore.batch.Batch once registered (a tuple subclass with
-// seven fields), a plain tuple before. Held for the interpreter's lifetime, never released.
-PyTypeObject* batch_type = nullptr;
-
-void register_batch_type(const py::type& type) {
-  const auto* object = reinterpret_cast<PyTypeObject*>(type.ptr());
-  if (!PyType_IsSubtype(const_cast<PyTypeObject*>(object), &PyTuple_Type) || !py::hasattr(type, "_fields") ||
-      py::len(type.attr("_fields")) != 7) {
-    throw py::type_error("_register_batch_type: expected a named tuple type with 7 fields, got " +
-                         py::repr(type).cast<std::string>());
-  }
-  Py_INCREF(type.ptr());
-  batch_type = reinterpret_cast<PyTypeObject*>(type.ptr());
-}
-
-// The seven sample() arrays as one batch_type instance, built in C (tuple.__new__), without
-// a Python-level constructor call.
-py::object make_batch(py::array fields[7]) {
-  PyObject* items = PyTuple_New(7);
-  if (items == nullptr) throw py::error_already_set();
-  for (int i = 0; i < 7; ++i) PyTuple_SET_ITEM(items, i, fields[i].release().ptr());
-  py::object tuple = py::reinterpret_steal<py::object>(items);
-  if (batch_type == nullptr) return tuple;
-  const py::tuple args = py::make_tuple(tuple);
-  PyObject* batch = PyTuple_Type.tp_new(batch_type, args.ptr(), nullptr);
-  if (batch == nullptr) throw py::error_already_set();
-  return py::reinterpret_steal<py::object>(batch);
-}
-
 const uint64_t* as_ids(const py::array_t<int64_t>& ids) { return reinterpret_cast<const uint64_t*>(ids.data()); }
 
 class PyReplay {
@@ -98,10 +70,8 @@ class PyReplay {
   explicit PyReplay(std::unique_ptr<ReplayBuffer> core)
       : obs_shape_(core->config().obs_shape.begin(), core->config().obs_shape.end()),
         dtype_(core->config().dtype),
-        core_(std::move(core)) {
-    frame_dims_.push_back(0);
-    frame_dims_.insert(frame_dims_.end(), obs_shape_.begin(), obs_shape_.end());
-  }
+        batches_(dtype_, obs_shape_),
+        core_(std::move(core)) {}
 
   void add(py::handle obs, int64_t action, double reward, py::handle next_obs, bool terminated, bool truncated) {
     const py::array o = observations(obs, dtype_, obs_shape_, kSingle, "obs");
@@ -133,33 +103,13 @@ class PyReplay {
       throw py::value_error("batch_size: expected a positive integer of at most " + std::to_string(kMaxBatch) +
                             ", got " + std::to_string(batch_size));
     }
-    // Seven fresh arrays per call: made straight through numpy's C API (no shape vectors).
-    // frame_dims_ is only touched while the GIL is held.
-    frame_dims_[0] = static_cast<py::ssize_t>(batch_size);
-    const int nd = static_cast<int>(frame_dims_.size());
-    const py::ssize_t rows = static_cast<py::ssize_t>(batch_size);
-    const int obs_type = numpy_type_num(dtype_);
-    py::array obs = empty_array(obs_type, nd, frame_dims_.data());
-    py::array next_obs = empty_array(obs_type, nd, frame_dims_.data());
-    py::array actions = empty_array(py::detail::npy_format_descriptor<int64_t>::value, 1, &rows);
-    py::array rewards = empty_array(py::detail::npy_format_descriptor<float>::value, 1, &rows);
-    py::array terminated = empty_array(py::detail::npy_format_descriptor<bool>::value, 1, &rows);
-    py::array weights = empty_array(py::detail::npy_format_descriptor<float>::value, 1, &rows);
-    py::array ids = empty_array(py::detail::npy_format_descriptor<int64_t>::value, 1, &rows);
     SampleOutput out;
-    out.ids = static_cast<uint64_t*>(array_data(ids));
-    out.weights = static_cast<float*>(array_data(weights));
-    out.obs = static_cast<uint8_t*>(array_data(obs));
-    out.next_obs = static_cast<uint8_t*>(array_data(next_obs));
-    out.actions = static_cast<int64_t*>(array_data(actions));
-    out.rewards = static_cast<float*>(array_data(rewards));
-    out.terminated = static_cast<bool*>(array_data(terminated));
+    py::object batch = batches_.take(static_cast<py::ssize_t>(batch_size), out);
     {
       py::gil_scoped_release release;
       core_->sample(batch_size, out);
     }
-    py::array fields[7] = {obs, actions, rewards, next_obs, terminated, weights, ids};  // Batch's field order
-    return make_batch(fields);
+    return batch;
   }
 
   void update_priorities(py::handle index, py::handle td_error) {
@@ -308,8 +258,8 @@ class PyReplay {
   }
 
   Shape obs_shape_;
-  Shape frame_dims_;  // (batch, *obs_shape) for sample()
   ObsDtype dtype_;
+  SampleBatches batches_;  // what sample() returns (touched only with the GIL held)
   std::unique_ptr<ReplayBuffer> core_;
 };
 

@@ -1,0 +1,134 @@
+#include "sample_batches.hpp"
+
+#include <string>
+
+namespace replaycore::bindings {
+
+namespace {
+// Held for the interpreter's lifetime once registered, never released.
+PyTypeObject* batch_type = nullptr;
+
+constexpr int kFields = 7;  // Batch: obs, action, reward, next_obs, terminated, weight, index
+
+// The seven arrays as one batch_type instance, built in C (tuple.__new__), without a
+// Python-level constructor call.
+py::object make_batch(py::array fields[kFields]) {
+  PyObject* items = PyTuple_New(kFields);
+  if (items == nullptr) throw py::error_already_set();
+  for (int i = 0; i < kFields; ++i) PyTuple_SET_ITEM(items, i, fields[i].release().ptr());
+  py::object tuple = py::reinterpret_steal<py::object>(items);
+  if (batch_type == nullptr) return tuple;
+  const py::tuple args = py::make_tuple(tuple);
+  PyObject* batch = PyTuple_Type.tp_new(batch_type, args.ptr(), nullptr);
+  if (batch == nullptr) throw py::error_already_set();
+  return py::reinterpret_steal<py::object>(batch);
+}
+
+// Numpy's descriptor singleton of a builtin type number (its arrays point at it).
+PyObject* builtin_descr(int type_num) {
+  PyObject* descr = py::detail::npy_api::get().PyArray_DescrFromType_(type_num);
+  if (descr == nullptr) throw py::error_already_set();
+  Py_DECREF(descr);  // builtin descriptors live as long as numpy
+  return descr;
+}
+
+int field_type(int field, ObsDtype dtype) {
+  switch (field) {
+    case 0:
+    case 3: return numpy_type_num(dtype);
+    case 1:
+    case 6: return py::detail::npy_format_descriptor<int64_t>::value;
+    case 4: return py::detail::npy_format_descriptor<bool>::value;
+    default: return py::detail::npy_format_descriptor<float>::value;  // reward, weight
+  }
+}
+
+bool has_weak_references(PyObject* object) {
+  const Py_ssize_t offset = Py_TYPE(object)->tp_weaklistoffset;
+  return offset > 0 && *reinterpret_cast<PyObject**>(reinterpret_cast<char*>(object) + offset) != nullptr;
+}
+}  // namespace
+
+void register_batch_type(const py::type& type) {
+  auto* object = reinterpret_cast<PyTypeObject*>(type.ptr());
+  if (!PyType_IsSubtype(object, &PyTuple_Type) || !py::hasattr(type, "_fields") ||
+      py::len(type.attr("_fields")) != static_cast<size_t>(kFields)) {
+    throw py::type_error("_register_batch_type: expected a named tuple type with 7 fields, got " +
+                         py::repr(type).cast<std::string>());
+  }
+  Py_INCREF(type.ptr());
+  batch_type = object;
+}
+
+SampleBatches::SampleBatches(ObsDtype dtype, const Shape& obs_shape) : dtype_(dtype) {
+  frame_dims_.push_back(0);
+  frame_dims_.insert(frame_dims_.end(), obs_shape.begin(), obs_shape.end());
+  frame_bytes_ = itemsize(dtype);
+  for (const py::ssize_t dim : obs_shape) frame_bytes_ *= static_cast<size_t>(dim);
+}
+
+py::object SampleBatches::make(py::ssize_t rows) const {
+  Shape dims = frame_dims_;
+  dims[0] = rows;
+  py::array fields[kFields];
+  for (int i = 0; i < kFields; ++i) {
+    const bool frame = i == 0 || i == 3;
+    fields[i] = empty_array(field_type(i, dtype_), frame ? static_cast<int>(dims.size()) : 1, dims.data());
+  }
+  return make_batch(fields);
+}
+
+bool SampleBatches::reusable(PyObject* batch, py::ssize_t rows) const {
+#ifdef Py_GIL_DISABLED
+  (void)batch;
+  (void)rows;
+  return false;
+#else
+  if (batch == nullptr || Py_REFCNT(batch) != 1) return false;
+  if (Py_TYPE(batch) != (batch_type ? batch_type : &PyTuple_Type) || PyTuple_GET_SIZE(batch) != kFields) return false;
+  using api = py::detail::npy_api;
+  constexpr int kFresh = api::NPY_ARRAY_C_CONTIGUOUS_ | api::NPY_ARRAY_OWNDATA_ | api::NPY_ARRAY_WRITEABLE_;
+  for (int i = 0; i < kFields; ++i) {
+    PyObject* field = PyTuple_GET_ITEM(batch, i);
+    if (Py_REFCNT(field) != 1 || !py::isinstance<py::array>(field) || has_weak_references(field)) return false;
+    const auto* array = py::detail::array_proxy(field);
+    if ((array->flags & kFresh) != kFresh || array->base != nullptr) return false;
+    if (array->descr != builtin_descr(field_type(i, dtype_))) return false;
+    const bool frame = i == 0 || i == 3;
+    const size_t nd = frame ? frame_dims_.size() : 1;
+    if (static_cast<size_t>(array->nd) != nd || array->dimensions[0] != rows) return false;
+    for (size_t d = 1; d < nd; ++d) {
+      if (array->dimensions[d] != frame_dims_[d]) return false;
+    }
+  }
+  return true;
+#endif
+}
+
+py::object SampleBatches::take(py::ssize_t rows, SampleOutput& out) {
+  py::object batch;
+  for (py::object& recent : recent_) {
+    if (reusable(recent.ptr(), rows)) {
+      batch = recent;  // now two references: the cache's and the caller's
+      break;
+    }
+  }
+  if (!batch) {
+    batch = make(rows);
+    if (static_cast<size_t>(rows) * frame_bytes_ <= kMaxCachedBytes) {
+      recent_[next_] = batch;
+      next_ = 1 - next_;
+    }
+  }
+  auto data = [&](int field) -> void* { return py::detail::array_proxy(PyTuple_GET_ITEM(batch.ptr(), field))->data; };
+  out.obs = static_cast<uint8_t*>(data(0));
+  out.actions = static_cast<int64_t*>(data(1));
+  out.rewards = static_cast<float*>(data(2));
+  out.next_obs = static_cast<uint8_t*>(data(3));
+  out.terminated = static_cast<bool*>(data(4));
+  out.weights = static_cast<float*>(data(5));
+  out.ids = static_cast<uint64_t*>(data(6));
+  return batch;
+}
+
+}  // namespace replaycore::bindings

@@ -1,0 +1,48 @@
+#pragma once
+// The Batch objects ReplayCore.sample returns: seven fresh numpy arrays in a Batch named
+// tuple, or, when the caller has let go of a recent batch entirely, that batch refilled.
+//
+// A batch is refilled only when nothing but this cache can reach it or any of its arrays:
+// reference count 1 everywhere (no variable, view, tensor, memoryview or container holds one),
+// no weak reference, and the arrays still exactly as made (shape, dtype, strides, flags, own
+// data). Nobody can then observe that the objects are reused, and each call saves the
+// allocation and release of seven arrays and a tuple (about half a microsecond, a sixth of a
+// reference sample). Free-threaded CPython (no reliable reference counts) never reuses.
+// The cache holds the last two batches of at most kMaxCachedBytes of observations, so a loop
+// that keeps one batch while drawing the next still reuses. Requires the GIL throughout.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <array>
+
+#include "numpy_inputs.hpp"
+#include "replaycore/obs_dtype.hpp"
+#include "replaycore/replay_buffer.hpp"
+
+namespace replaycore::bindings {
+
+// The type sample() returns: replaycore.batch.Batch once registered (a tuple subclass with
+// seven fields), a plain tuple before.
+void register_batch_type(const py::type& type);
+
+class SampleBatches {
+ public:
+  static constexpr size_t kMaxCachedBytes = size_t{1} << 22;
+
+  SampleBatches(ObsDtype dtype, const Shape& obs_shape);
+
+  // A batch of `rows` rows (recycled or new) and the core's output pointers into it.
+  py::object take(py::ssize_t rows, SampleOutput& out);
+
+ private:
+  bool reusable(PyObject* batch, py::ssize_t rows) const;
+  py::object make(py::ssize_t rows) const;
+
+  ObsDtype dtype_;
+  Shape frame_dims_;  // (rows, *obs_shape); rows is set per call
+  size_t frame_bytes_;
+  std::array<py::object, 2> recent_;
+  size_t next_ = 0;
+};
+
+}  // namespace replaycore::bindings
