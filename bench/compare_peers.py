@@ -247,22 +247,26 @@ def rss_child(layout: str, n: int) -> dict:
         adapter = Replaycore(kind, n, **({"track_states": False} if option == "notrack" else {}))
     fill(adapter.fill, n, frames)
     peak = status("VmHWM")
-    return {"layout": layout, "rss_before": before, "rss_after": rss_now(), "peak_rss": peak}
+    result = {"layout": layout, "rss_before": before, "rss_after": rss_now(), "peak_rss": peak}
+    if hasattr(getattr(adapter, "buffer", None), "graph_size"):  # TER: what its graph holds
+        result["graph_nodes"], result["graph_edges"] = adapter.buffer.graph_size
+    return result
 
 
 def memory(args):
     n = 1_000_000
     floor = n * int(np.prod(OBS_SHAPE)) + n * (8 + 4 + 1 + 1)  # obs once + action, reward, terminated, truncated
     out = {"transitions": n, "floor_bytes": floor, "bound_bytes": int(1.15 * floor), "layouts": []}
-    for layout in ("uer-notrack", "uer", "per", "usr", "ter", "sb3"):
+    for layout in ("uer-notrack", "uer", "per-notrack", "per", "usr", "ter", "sb3"):
         cmd = [sys.executable, os.path.abspath(__file__), "--rss-child", layout, "--rss-n", str(n)]
         result = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
         result["buffer_bytes"] = result["rss_after"] - result["rss_before"]
         result["peak_minus_before"] = result["peak_rss"] - result["rss_before"]
         result["ratio_to_floor"] = result["peak_minus_before"] / floor
         out["layouts"].append(result)
+        graph = f", graph of {result['graph_nodes']:,} nodes and {result['graph_edges']:,} edges" if "graph_edges" in result else ""
         print(f"  {layout}: {result['peak_minus_before'] / 1e6:.0f} MB over the interpreter "
-              f"({result['ratio_to_floor']:.3f} x floor), peak RSS {result['peak_rss'] / 1e6:.0f} MB", flush=True)
+              f"({result['ratio_to_floor']:.3f} x floor), peak RSS {result['peak_rss'] / 1e6:.0f} MB{graph}", flush=True)
     return out
 
 

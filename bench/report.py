@@ -55,6 +55,9 @@ def main(path: str) -> None:
             out.append(f"| {r['layout']} | {r['peak_minus_before'] / 1e6:.0f} MB | {r['ratio_to_floor']:.3f} | "
                        f"{r['peak_rss'] / 1e6:.0f} MB |")
         out.append("")
+        for r in mem["layouts"]:
+            if "graph_edges" in r:
+                out += [f"{r['layout']}'s reverse graph held {r['graph_nodes']:,} nodes and {r['graph_edges']:,} edges.", ""]
     if "threads" in result:
         t = result["threads"]
         out += [f"Threads: {t['samples_alone']} samples of {t['batch']} in {t['seconds']} s alone; "
