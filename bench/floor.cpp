@@ -1,5 +1,6 @@
 // Memory floor for sampling: (1) streaming read bandwidth; (2) the best random gather of
-// 2 x 32 frames of 400 bytes from a 40 MB ring (all 64 frames prefetched, then copied).
+// 2 x 32 frames of 400 bytes from a 40 MB ring (all 64 frames prefetched, then copied);
+// (3) the random line reads of an index-only sample at capacity 1e5 and 1e7.
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -48,6 +49,33 @@ int main() {
   sort(times.begin(), times.end());
   printf("random gather of 64 x 400 B from a 40 MB ring: median %.2f us (%.1f GB/s), p10 %.2f us\n",
          times[reps / 2], 2 * B * F / times[reps / 2] / 1e3, times[reps / 10]);
+  // (3) The memory part of an index-only sample (16-byte frames) at capacity 1e5 and 1e7:
+  // 32 slot records (32 B) and 32 frames (16 B) at random, every line requested first, then
+  // read: one round of 64 independent misses (UER), and two dependent rounds (USR: a bucket
+  // member first, then the record and frame it names). Regions of capacity x 48 bytes.
+  for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
+    const size_t records = 0, frames = capacity * 32;
+    for (const int rounds : {1, 2}) {
+      vector<double> t;
+      for (int r = 0; r < reps; ++r) {
+        const uint8_t* at[64];
+        auto t0 = clk::now();
+        for (int round = 0; round < rounds; ++round) {
+          for (size_t i = 0; i < 32; ++i) {
+            at[2 * i] = a + records + (rng() % capacity) * 32;
+            at[2 * i + 1] = a + frames + (rng() % capacity) * 16;
+            __builtin_prefetch(at[2 * i]);
+            __builtin_prefetch(at[2 * i + 1]);
+          }
+          for (size_t i = 0; i < 64; ++i) s += *at[i];
+        }
+        t.push_back(chrono::duration<double, micro>(clk::now() - t0).count());
+      }
+      sort(t.begin(), t.end());
+      printf("index-only sample memory, capacity %zu, %d round(s) of 64 random lines: median %.2f us\n", capacity,
+             rounds, t[reps / 2]);
+    }
+  }
   printf("(checksum %llu)\n", (unsigned long long)s);
   return 0;
 }

@@ -36,6 +36,26 @@ for kind, kw in (('uer', {}), ('uer', {'track_states': False}), ('usr', {}), ('t
     ts = min(timeit.repeat(lambda: b.sample(32), number=2000, repeat=7)) / 2000 * 1e6
     tcs = min(timeit.repeat(lambda: b._core.sample(32), number=2000, repeat=7)) / 2000 * 1e6
     print(f"{kind}{'-notrack' if kw else ''}: add_batch(8) per transition {t8:.3f} us; sample(32) {ts:.2f} us (core.sample {tcs:.2f})")
+# add_batch: fixed cost per call and cost per row, from calls of 1 and 64 rows (min of repeats);
+# the ratio add_batch(8) per row / single add follows from them.
+for kind, kw in (('uer', {'track_states': False}), ('uer', {}), ('usr', {}), ('usar', {}), ('ter', {}), ('per', {})):
+    b = rc.make_buffer(kind, capacity=100000, obs_shape=(10,10,4), seed=0, **kw)
+    fill(lambda c: b.add_batch(*c), 100000, frames)
+    o, a, r, n, d = Stream(frames, 4).chunk(4096)
+    per_call = {}
+    for rows in (1, 64):
+        batches = [(o[i:i+rows], a[i:i+rows], r[i:i+rows], n[i:i+rows], d[i:i+rows]) for i in range(0, 4096, rows)]
+        def run_rows():
+            for x in batches: b.add_batch(*x)
+        per_call[rows] = min(timeit.repeat(run_rows, number=1, repeat=9)) / len(batches) * 1e6
+    row = (per_call[64] - per_call[1]) / 63
+    fixed = per_call[1] - row
+    args = [(o[i], int(a[i]), float(r[i]), n[i], bool(d[i])) for i in range(4096)]
+    def run_single():
+        for x in args: b.add(*x)
+    single = min(timeit.repeat(run_single, number=1, repeat=9)) / 4096 * 1e6
+    print(f"{kind}{'-notrack' if kw else ''}: add_batch fixed {fixed:.3f} us + {row:.3f} us per row; "
+          f"add {single:.3f} us; add_batch(8) per row / add = {(fixed / 8 + row) / single:.2f}")
 small = rc.make_buffer('uer', capacity=1000, obs_shape=(16,), seed=0, track_states=False)
 fill(lambda c: small.add_batch(*c), 1000, make_frames((16,)))
 print('fixed sample overhead (uer, capacity 1000, 16-byte obs, no state tracking):',

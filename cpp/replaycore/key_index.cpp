@@ -127,13 +127,14 @@ void KeyIndex::copy_keys(uint64_t* out) const {
 
 void KeyIndex::save(Writer& out) const {
   out.value<uint64_t>(buckets_.size());
-  for (const Bucket& bucket : buckets_) {
+  for (size_t b = 0; b < buckets_.size(); ++b) {
+    const Bucket& bucket = buckets_[b];
     out.value(bucket.key);
     out.value(bucket.dense_pos);
     out.value(bucket.replays);
     // The present members only: draws index them from the head, so a loaded (compacted)
     // bucket gives the same draws.
-    const Members members = members_of(static_cast<int32_t>(&bucket - buckets_.data()));
+    const Members members = members_of(static_cast<int32_t>(b));
     out.value<uint64_t>(members.size);
     if (members.size > 0) out.bytes(members.data, members.size * sizeof(int32_t));
   }
