@@ -86,7 +86,8 @@ void ReplayBuffer::evict_oldest() {
     states_->erase(slot);
     state_actions_->erase(slot);
   }
-  if (tree_) tree_->clear(slot);
+  // The sum tree keeps the evicted leaf: add() gives the same slot to the new transition and
+  // sets its leaf before anything reads the tree again (one leaf-to-root pass, not two).
   if (graph_) {
     graph_->erase(slot);
     if (terminals_->contains(slot)) terminals_->erase(slot);
