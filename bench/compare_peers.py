@@ -245,7 +245,9 @@ def rss_child(layout: str, n: int) -> dict:
         before = rss_now()
         kind, _, option = layout.partition("-")
         adapter = Replaycore(kind, n, **({"track_states": False} if option == "notrack" else {}))
-    fill(adapter.fill, n, frames)
+    # Chunks of 1,000 transitions (0.8 MB of input arrays) keep the harness's own arrays out
+    # of the peak; the default 10,000 added 8 MB to every layout.
+    fill(adapter.fill, n, frames, chunk=1_000)
     peak = status("VmHWM")
     result = {"layout": layout, "rss_before": before, "rss_after": rss_now(), "peak_rss": peak}
     if hasattr(getattr(adapter, "buffer", None), "graph_size"):  # TER: what its graph holds

@@ -33,6 +33,7 @@ def test_unknown_names_and_options_are_rejected():
         ({"capacity": 0}, ValueError, "capacity: expected an integer >= 1, got 0"),
         ({"capacity": -5}, ValueError, "capacity"),
         ({"capacity": 2.5}, TypeError, "capacity: expected an integer"),
+        ({"capacity": 2**29 + 1}, ValueError, "capacity: expected an integer in .1, 536870912. .frame references"),
         ({"obs_shape": (0, 3)}, ValueError, "obs_shape"),
         ({"obs_shape": ()}, ValueError, "obs_shape"),
         ({"obs_dtype": np.int32}, TypeError, "obs_dtype: expected uint8, bool or float32, got int32"),

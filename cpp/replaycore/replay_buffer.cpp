@@ -27,7 +27,10 @@ uint64_t state_action_key(uint64_t state_key, int64_t action) {
 
 void check_config(const ReplayConfig& c, bool has_encoder) {
   auto fail = [](const std::string& message) { throw std::invalid_argument(message); };
-  if (c.capacity <= 0) fail("capacity must be a positive integer, got " + std::to_string(c.capacity));
+  if (c.capacity <= 0 || c.capacity > TransitionRing::kMaxCapacity) {
+    fail("capacity: expected an integer in [1, " + std::to_string(TransitionRing::kMaxCapacity) +
+         "] (frame references are 32-bit), got " + std::to_string(c.capacity));
+  }
   if (c.obs_shape.empty()) fail("obs_shape must have at least one dimension");
   for (const int64_t dim : c.obs_shape) {
     if (dim <= 0) fail("obs_shape must have positive dimensions");
@@ -63,7 +66,6 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEnco
   const bool topological = config.sampler == SamplerKind::topological;
   if (config.sampler == SamplerKind::prioritized || (topological && config.mix_with == MixWith::prioritized)) {
     tree_ = std::make_unique<SumTree>(n);
-    assign_huge(priorities_, static_cast<size_t>(n), 0.0);
   }
   if (topological) {
     graph_ = std::make_unique<ReverseGraph>(n);
@@ -96,13 +98,13 @@ void ReplayBuffer::evict_oldest() {
 
 void ReplayBuffer::index_new(uint64_t id, uint64_t state_key, uint64_t next_key) {
   const int64_t slot = ring_.live_slot(id);
-  ring_.replays(slot) = 0;
+  ring_.reset_replays(slot);
   if (states_) {
     states_->insert(slot, state_key);
     state_actions_->insert(slot, state_action_key(state_key, ring_.action(slot)));
   }
   if (tree_) {  // new transitions get the largest priority seen so far
-    priorities_[static_cast<size_t>(slot)] = max_priority_;
+    ring_.priority(slot) = max_priority_;
     if (max_priority_ != pow_base_) {  // max_priority_^alpha, recomputed only when it changes
       pow_base_ = max_priority_;
       pow_value_ = std::pow(max_priority_, config_.alpha);
@@ -204,7 +206,7 @@ void ReplayBuffer::draw(int64_t count, uint64_t* ids, float* weights) {
 
 void ReplayBuffer::record_replays(int64_t count, const int64_t* slots) {
   // Only the transition counters: state and state-action counts derive from them (KeyIndex).
-  for (int64_t i = 0; i < count; ++i) ++ring_.replays(slots[i]);
+  for (int64_t i = 0; i < count; ++i) ring_.count_replay(slots[i]);
 }
 
 void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
@@ -256,7 +258,7 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const d
   }
   for (size_t i = 0; i < n; ++i) {
     const double priority = std::fabs(td_errors[i]) + config_.eps;
-    priorities_[static_cast<size_t>(slot_scratch_[i])] = priority;
+    ring_.priority(slot_scratch_[i]) = priority;
     leaf_scratch_[i] = std::pow(priority, config_.alpha);
     if (priority > max_priority_) max_priority_ = priority;
   }
@@ -283,7 +285,7 @@ void ReplayBuffer::priorities(int64_t count, const uint64_t* ids, double* out) c
   Lock lock(mutex_);
   if (!tree_) throw std::invalid_argument("this buffer keeps no priorities");
   check_live(count, ids);
-  for (int64_t i = 0; i < count; ++i) out[i] = priorities_[static_cast<size_t>(ring_.slot_of(ids[i]))];
+  for (int64_t i = 0; i < count; ++i) out[i] = ring_.priority(ring_.slot_of(ids[i]));
 }
 
 void ReplayBuffer::require_encoder(const char* what) const {
@@ -473,7 +475,7 @@ void ReplayBuffer::save_payload(Writer& out) const {
     states_->save(out);
     state_actions_->save(out);
   }
-  if (tree_) out.vector(priorities_);
+  if (tree_) ring_.save_priorities(out);  // as a vector<double> (format unchanged)
   if (graph_) {
     graph_->save(out);
     terminals_->save(out);
@@ -491,13 +493,11 @@ void ReplayBuffer::load_state(Reader& in) {
     state_actions_->load(in);
   }
   if (tree_) {
-    auto priorities = in.vector<double>();
-    if (priorities.size() != priorities_.size()) Reader::fail("priorities do not match the capacity");
-    priorities_ = std::move(priorities);
+    ring_.load_priorities(in);
     // The tree is a function of its leaves, so rebuilding it gives the saved tree exactly.
     for (uint64_t id = ring_.oldest_id(); id < ring_.total_added(); ++id) {
       const int64_t slot = ring_.slot_of(id);
-      const double priority = priorities_[static_cast<size_t>(slot)];
+      const double priority = ring_.priority(slot);
       if (!(priority > 0.0) || !std::isfinite(priority)) Reader::fail("a priority is not a positive number");
       tree_->set(slot, std::pow(priority, config_.alpha));
     }

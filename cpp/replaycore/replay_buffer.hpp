@@ -159,7 +159,6 @@ class ReplayBuffer {
   std::unique_ptr<KeyIndex> states_;         // slot -> state key
   std::unique_ptr<KeyIndex> state_actions_;  // slot -> hash(state key, action)
   std::unique_ptr<SumTree> tree_;            // p^alpha per slot
-  std::vector<double> priorities_;           // raw p per slot
   double max_priority_ = 1.0;
   double pow_base_ = -1.0;  // cache: pow_value_ == pow(pow_base_, alpha); -1 never matches
   double pow_value_ = 0.0;

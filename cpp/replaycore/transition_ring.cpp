@@ -34,6 +34,7 @@ TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t nu
   if (capacity <= 0) throw std::invalid_argument("capacity must be positive");
   if (frame_bytes <= 0) throw std::invalid_argument("observations must have at least one byte");
   if (num_envs <= 0 || num_envs > capacity) throw std::invalid_argument("num_envs must be in [1, capacity]");
+  if (capacity > kMaxCapacity) throw std::invalid_argument("capacity must be at most 2^29");
   frames_.reset(new uint8_t[static_cast<size_t>(num_frames_ * frame_bytes_)]);
   advise_huge_pages(frames_.get(), static_cast<size_t>(num_frames_ * frame_bytes_));
   assign_huge(slots_, static_cast<size_t>(capacity), Slot{});
@@ -100,7 +101,7 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
     } else {
       const int64_t pool_frame = take_pool_frame();
       std::memcpy(pool_.data() + pool_frame * frame_bytes_, ring_frame(obs_frame), bytes);
-      slots_[static_cast<size_t>(previous_slot)].next_frame = num_frames_ + pool_frame;
+      slots_[static_cast<size_t>(previous_slot)].next_frame = static_cast<int32_t>(num_frames_ + pool_frame);
     }
   }
   if (!shared) std::memcpy(ring_frame(obs_frame), obs, bytes);
@@ -109,7 +110,7 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   const int64_t next_frame = wrap(static_cast<uint64_t>(obs_frame) + envs, num_frames_);
   std::memcpy(ring_frame(next_frame), next_obs, bytes);
   Slot& record = slots_[static_cast<size_t>(slot)];
-  record.next_frame = next_frame;
+  record.next_frame = static_cast<int32_t>(next_frame);
   record.action = action;
   record.reward = reward;
   record.terminated = terminated ? 1 : 0;
@@ -174,7 +175,20 @@ void TransitionRing::save_replays(Writer& out) const {
 void TransitionRing::load_replays(Reader& in) {
   const auto replays = in.vector<int64_t>();
   if (replays.size() != slots_.size()) Reader::fail("replay counters do not match the capacity");
-  for (size_t i = 0; i < slots_.size(); ++i) slots_[i].replays = replays[i];
+  for (size_t i = 0; i < slots_.size(); ++i) {
+    if (replays[i] < 0 || replays[i] > int64_t{UINT32_MAX}) Reader::fail("a replay counter is out of range");
+    slots_[i].replays = static_cast<uint32_t>(replays[i]);
+  }
+}
+
+void TransitionRing::save_priorities(Writer& out) const {
+  write_column<double>(out, slots_, [](const Slot& r) { return r.priority; });
+}
+
+void TransitionRing::load_priorities(Reader& in) {
+  const auto priorities = in.vector<double>();
+  if (priorities.size() != slots_.size()) Reader::fail("priorities do not match the capacity");
+  for (size_t i = 0; i < slots_.size(); ++i) slots_[i].priority = priorities[i];
 }
 
 void TransitionRing::save(Writer& out) const {
@@ -218,7 +232,9 @@ void TransitionRing::load(Reader& in) {
   }
   const int64_t pool_frames = static_cast<int64_t>(pool.size()) / frame_bytes_;
   for (const int64_t frame : next_frame) {
-    if (frame < 0 || frame >= num_frames_ + pool_frames) Reader::fail("a next_obs refers to a missing frame");
+    if (frame < 0 || frame >= num_frames_ + pool_frames || frame > std::numeric_limits<int32_t>::max()) {
+      Reader::fail("a next_obs refers to a missing frame");
+    }
   }
   size_ = size;
   total_ = total;
@@ -226,7 +242,7 @@ void TransitionRing::load(Reader& in) {
   oldest_frame_ = oldest_id() % static_cast<uint64_t>(num_frames_);
   for (size_t i = 0; i < cap; ++i) {
     Slot& record = slots_[i];
-    record.next_frame = next_frame[i];
+    record.next_frame = static_cast<int32_t>(next_frame[i]);
     record.action = actions[i];
     record.reward = rewards[i];
     record.terminated = terminated[i];

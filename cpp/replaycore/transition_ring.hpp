@@ -16,6 +16,7 @@
 // about one frame per transition plus one pooled frame per live episode end.
 // append and gather of one transition: O(frame bytes).
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -25,6 +26,9 @@ namespace replaycore {
 
 class TransitionRing {
  public:
+  // Frame references (ring frames, then pool frames: < 2 capacity + num_envs) fit int32.
+  static constexpr int64_t kMaxCapacity = int64_t{1} << 29;
+
   TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs);
 
   int64_t capacity() const { return capacity_; }
@@ -60,12 +64,24 @@ class TransitionRing {
   bool terminated(int64_t slot) const { return slots_[static_cast<size_t>(slot)].terminated != 0; }
   bool truncated(int64_t slot) const { return slots_[static_cast<size_t>(slot)].truncated != 0; }
   // The slot's transition replay counter (kept in its record: sampling touches one line).
-  // append() does not reset it; the owner does when it indexes the new transition.
-  int64_t& replays(int64_t slot) { return slots_[static_cast<size_t>(slot)].replays; }
+  // append() does not reset it; the owner does when it indexes the new transition. It stops
+  // at 2^32 - 1 replays rather than wrapping.
   int64_t replays(int64_t slot) const { return slots_[static_cast<size_t>(slot)].replays; }
-  // The counters of every slot, in Writer::vector's format of a std::vector<int64_t>.
+  void count_replay(int64_t slot) {
+    uint32_t& replays = slots_[static_cast<size_t>(slot)].replays;
+    replays += replays != UINT32_MAX ? 1 : 0;
+  }
+  void reset_replays(int64_t slot) { slots_[static_cast<size_t>(slot)].replays = 0; }
+  // PER's raw priority of the slot, in its record (update_priorities after a sample finds the
+  // line cached).
+  double& priority(int64_t slot) { return slots_[static_cast<size_t>(slot)].priority; }
+  double priority(int64_t slot) const { return slots_[static_cast<size_t>(slot)].priority; }
+  // The counters (priorities) of every slot, in Writer::vector's format of a
+  // std::vector<int64_t> (std::vector<double>).
   void save_replays(Writer& out) const;
   void load_replays(Reader& in);
+  void save_priorities(Writer& out) const;
+  void load_priorities(Reader& in);
 
   // Live transitions and the frames they use; unused frames are not written. O(live bytes).
   void save(Writer& out) const;
@@ -105,13 +121,15 @@ class TransitionRing {
   // random transition reads one cache line for it instead of one per column. (Checkpoints
   // still store the columns one after another.)
   struct alignas(32) Slot {
-    int64_t next_frame = 0;  // where next_obs lives (< F: ring frame; >= F: pool frame ref - F)
     int64_t action = 0;
-    int64_t replays = 0;  // times sampled (the buffer's transition replay count)
+    double priority = 0.0;   // PER's raw p, kept here by the owner (unused by other samplers)
+    int32_t next_frame = 0;  // where next_obs lives (< F: ring frame; >= F: F + pool frame)
+    uint32_t replays = 0;    // times sampled (the buffer's transition replay count), saturating
     float reward = 0.0f;
     uint8_t terminated = 0;
     uint8_t truncated = 0;
   };
+  static_assert(sizeof(Slot) == 32, "one slot record is half a cache line");
   std::vector<Slot> slots_;
 };
 
