@@ -124,7 +124,7 @@ void ReplayBuffer::add(int64_t count, const uint8_t* obs, const uint8_t* next_ob
   const size_t n = static_cast<size_t>(count);
   key_scratch_.assign(n, 0);
   next_key_scratch_.assign(n, 0);
-  if (encoder_) encoder_->encode(obs, config_.dtype, count, key_scratch_.data());  // one product per batch
+  if (encoder_) encoder_->encode(obs, config_.dtype, count, key_scratch_.data());  // the whole batch in one call
   if (graph_) encoder_->encode(next_obs, config_.dtype, count, next_key_scratch_.data());
   const size_t bytes = static_cast<size_t>(frame_bytes_);
   for (size_t i = 0; i < n; ++i) {
