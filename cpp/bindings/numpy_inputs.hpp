@@ -18,9 +18,8 @@ using Shape = std::vector<py::ssize_t>;
 std::string shape_str(const Shape& shape);
 
 // A new, uninitialised c-contiguous array of numpy type number `type_num`, made directly
-// through numpy's C API; array_data() is its data pointer. O(1) besides the allocation.
+// through numpy's C API. O(1) besides the allocation.
 py::array empty_array(int type_num, int nd, const py::ssize_t* dims);
-inline void* array_data(const py::array& array) { return py::detail::array_proxy(array.ptr())->data; }
 int numpy_type_num(ObsDtype dtype);
 py::dtype numpy_dtype(ObsDtype dtype);
 ObsDtype obs_dtype_from(const py::dtype& dtype);  // TypeError unless uint8, bool or float32
