@@ -1,6 +1,7 @@
 // Memory floor for sampling: (1) streaming read bandwidth; (2) the best random gather of
 // 2 x 32 frames of 400 bytes from a 40 MB ring (all 64 frames prefetched, then copied);
-// (3) the random line reads of an index-only sample at capacity 1e5 and 1e7.
+// (3) the random line reads of an index-only sample at capacity 1e5 and 1e7, and (4) those of
+// an index-only PER sample.
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -8,6 +9,7 @@
 #include <random>
 #include <vector>
 #include <algorithm>
+#include <tuple>
 #include <sys/mman.h>
 using namespace std;
 using clk = chrono::steady_clock;
@@ -75,6 +77,30 @@ int main() {
       printf("index-only sample memory, capacity %zu, %d round(s) of 64 random lines: median %.2f us\n", capacity,
              rounds, t[reps / 2]);
     }
+  }
+  // (4) The memory part of an index-only PER sample: three dependent rounds, as an 8-ary sum
+  // tree descends: 32 random lines in its level-1 array (capacity / 8 doubles), then 32 in its
+  // leaf array (capacity doubles), then the 64 record and frame lines of the drawn slots.
+  for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
+    const size_t level1 = 0, leaves = capacity, slots = 2 * capacity * 8;  // byte offsets in `a`
+    vector<double> t;
+    for (int r = 0; r < reps; ++r) {
+      const uint8_t* at[64];
+      auto t0 = clk::now();
+      for (const auto& [base, bytes, lines] : {std::tuple<size_t, size_t, int>{level1, capacity, 32},
+                                               std::tuple<size_t, size_t, int>{leaves, capacity * 8, 32},
+                                               std::tuple<size_t, size_t, int>{slots, capacity * 48, 64}}) {
+        for (int i = 0; i < lines; ++i) {
+          at[i] = a + base + (rng() % (bytes / 64)) * 64;
+          __builtin_prefetch(at[i]);
+        }
+        for (int i = 0; i < lines; ++i) s += *at[i];
+      }
+      t.push_back(chrono::duration<double, micro>(clk::now() - t0).count());
+    }
+    sort(t.begin(), t.end());
+    printf("index-only PER sample memory, capacity %zu, three dependent rounds: median %.2f us\n", capacity,
+           t[reps / 2]);
   }
   printf("(checksum %llu)\n", (unsigned long long)s);
   return 0;

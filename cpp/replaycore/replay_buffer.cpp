@@ -155,7 +155,11 @@ void ReplayBuffer::draw_prioritized(int64_t count, uint64_t* ids, float* weights
     if (mass >= total) mass = std::nextafter(total, 0.0);
     mass_scratch_[static_cast<size_t>(i)] = mass;
   }
-  tree_->find_prefix_batch(mass_scratch_.data(), count, slot_scratch_.data());
+  // Each found leaf's transition is requested at once, so the gather's misses overlap the
+  // rest of the descents.
+  tree_->find_prefix_batch(
+      mass_scratch_.data(), count, slot_scratch_.data(),
+      [](const void* ring, int64_t slot) { static_cast<const TransitionRing*>(ring)->prefetch_slot(slot); }, &ring_);
   // w_i = (N P(i))^-beta / max_j (N P(j))^-beta = (p_i^alpha / min_j p_j^alpha)^-beta.
   // The weights are float32, so they are computed in float (powf, within an ulp or two of
   // the double formula rounded to float, and about twice as fast).

@@ -120,7 +120,8 @@ int64_t SumTree::find_prefix(double mass) const {
   return static_cast<int64_t>(n);
 }
 
-void SumTree::find_prefix_batch(const double* masses, int64_t count, int64_t* leaves) const {
+void SumTree::find_prefix_batch(const double* masses, int64_t count, int64_t* leaves, LeafHook on_leaf,
+                                const void* context) const {
   constexpr int64_t kChunk = 32;
   size_t n[kChunk];
   double mass[kChunk];
@@ -135,7 +136,11 @@ void SumTree::find_prefix_batch(const double* masses, int64_t count, int64_t* le
       const Line* below = level >= 2 ? sums_.data() + level_line_[static_cast<size_t>(level) - 2] : nullptr;
       for (int64_t i = 0; i < k; ++i) {  // exactly find_prefix's step, for every descent
         n[i] = n[i] * kFan + static_cast<size_t>(descend(children[n[i]], mass[i]));
-        if (below) prefetch(below + n[i]);
+        if (below) {
+          prefetch(below + n[i]);
+        } else if (on_leaf) {
+          on_leaf(context, static_cast<int64_t>(n[i]));
+        }
       }
     }
     for (int64_t i = 0; i < k; ++i) leaves[start + i] = static_cast<int64_t>(n[i]);

@@ -37,8 +37,12 @@ class SumTree {
   // 0 <= mass < total(); never returns a zero-valued leaf while total() > 0.
   int64_t find_prefix(double mass) const;
   // find_prefix for each of `count` masses (the same results), descending all of a chunk
-  // level by level so that their line reads overlap: O(count log8 n).
-  void find_prefix_batch(const double* masses, int64_t count, int64_t* leaves) const;
+  // level by level so that their line reads overlap: O(count log8 n). on_leaf(context, leaf),
+  // when given, runs as each leaf is found, so a caller can request the leaf's data while the
+  // other descents finish.
+  using LeafHook = void (*)(const void* context, int64_t leaf);
+  void find_prefix_batch(const double* masses, int64_t count, int64_t* leaves, LeafHook on_leaf = nullptr,
+                         const void* context = nullptr) const;
   // Hints the lines set(index) will read and write below the cached top of the tree.
   void prefetch_path(int64_t index) const;
   int64_t capacity() const { return capacity_; }

@@ -168,6 +168,14 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
   }
 }
 
+void TransitionRing::prefetch_slot(int64_t slot) const {
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  const int64_t frame = live_frame(id_of_slot(slot));
+  prefetch(&slots_[static_cast<size_t>(slot)]);
+  prefetch_range(frame_ptr(frame), bytes);
+  prefetch_range(frame_ptr(wrap(static_cast<uint64_t>(frame + num_envs_), num_frames_)), bytes);
+}
+
 void TransitionRing::save_replays(Writer& out) const {
   write_column<int64_t>(out, slots_, [](const Slot& r) { return r.replays; });
 }

@@ -57,6 +57,10 @@ class TransitionRing {
   void gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions, float* rewards,
               bool* terminated, bool* truncated) const;
 
+  // Requests the lines gather() will read for the live transition in `slot` (its record, obs
+  // frame and provisional next_obs frame). A hint only.
+  void prefetch_slot(int64_t slot) const;
+
   const uint8_t* obs_frame(uint64_t id) const;
   const uint8_t* next_obs_frame(uint64_t id) const;
   int64_t action(int64_t slot) const { return slots_[static_cast<size_t>(slot)].action; }
