@@ -12,6 +12,14 @@ namespace replaycore {
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr size_t kFan = static_cast<size_t>(SumTree::kFanout);
+static_assert(kFan == 8, "sum8 and min8 reduce one line of eight children");
+
+// Pairwise reductions of a line's eight values: trees of depth 3 rather than chains of 7.
+inline double sum8(const double* v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
+inline double min8(const double* v) {
+  return std::min(std::min(std::min(v[0], v[1]), std::min(v[2], v[3])),
+                  std::min(std::min(v[4], v[5]), std::min(v[6], v[7])));
+}
 }  // namespace
 
 SumTree::SumTree(int64_t capacity) : capacity_(capacity) {
@@ -35,15 +43,6 @@ SumTree::SumTree(int64_t capacity) : capacity_(capacity) {
   assign_huge(sums_, level_line_.back(), zeros);
   assign_huge(mins_, level_line_.back() - level_line_[1], infinities);
 }
-
-namespace {
-// Pairwise reductions of a line's eight values: trees of depth 3 rather than chains of 7.
-inline double sum8(const double* v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
-inline double min8(const double* v) {
-  return std::min(std::min(std::min(v[0], v[1]), std::min(v[2], v[3])),
-                  std::min(std::min(v[4], v[5]), std::min(v[6], v[7])));
-}
-}  // namespace
 
 inline void SumTree::refresh(int level, size_t parent) {
   // parent's children are line `parent` of level - 1.
