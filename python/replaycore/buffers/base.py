@@ -191,7 +191,9 @@ class ReplayBuffer:
         """How many times each live transition, state key or (state, action) key was sampled.
 
         ``"transition"``: one count per live transition, oldest first. ``"state"`` and
-        ``"state_action"``: one count per live key, aligned with :meth:`replay_keys`.
+        ``"state_action"``: one count per live key, aligned with :meth:`replay_keys`. Every kind
+        costs O(live transitions): the per-key counts are summed from the transitions' own
+        (sampling only increments those), so call it per checkpoint or evaluation, not per step.
         """
         return self._core.replay_counts(kind)
 
