@@ -81,14 +81,14 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   const size_t bytes = static_cast<size_t>(frame_bytes_);
   const uint64_t envs = static_cast<uint64_t>(num_envs_);
 
-  if (full()) {  // evict the oldest transition, which lives in this slot
+  if (evicts) {  // evict the oldest transition, which lives in this slot
     const int64_t old_next = slots_[static_cast<size_t>(slot)].next_frame;
     if (old_next >= num_frames_) {
       free_pool_frames_.push_back(old_next - num_frames_);
       --pooled_in_use_;
     }
   }
-  const int64_t size_after = full() ? size_ : size_ + 1;
+  const int64_t size_after = evicts ? size_ : size_ + 1;
 
   // Frame of this obs: holds the provisional next_obs of transition id - num_envs, which
   // stays live after this append iff size_after > num_envs.
@@ -107,7 +107,7 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   if (!shared) std::memcpy(ring_frame(obs_frame), obs, bytes);
 
   // Frame for next_obs: it held the obs of the transition just evicted (or nothing yet).
-  const int64_t next_frame = wrap(static_cast<uint64_t>(obs_frame) + envs, num_frames_);
+  const int64_t next_frame = provisional_frame(obs_frame);
   std::memcpy(ring_frame(next_frame), next_obs, bytes);
   Slot& record = slots_[static_cast<size_t>(slot)];
   record.next_frame = static_cast<int32_t>(next_frame);
@@ -138,7 +138,6 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
   const uint8_t* obs_at[kChunk];
   int64_t provisional[kChunk];
   const uint8_t* next_at[kChunk];
-  const uint64_t envs = static_cast<uint64_t>(num_envs_);
   for (int64_t start = 0; start < count; start += kChunk) {
     const int64_t n = std::min(count - start, kChunk);
     for (int64_t i = 0; i < n; ++i) {
@@ -146,7 +145,7 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
       const int64_t frame = live_frame(id);
       record[i] = &slots_[static_cast<size_t>(live_slot(id))];
       obs_at[i] = frame_ptr(frame);
-      provisional[i] = wrap(static_cast<uint64_t>(frame) + envs, num_frames_);
+      provisional[i] = provisional_frame(frame);
       prefetch(record[i]);
       if (obs) prefetch_range(obs_at[i], bytes);
       if (next_obs) prefetch_range(frame_ptr(provisional[i]), bytes);
@@ -173,7 +172,7 @@ void TransitionRing::prefetch_slot(int64_t slot) const {
   const int64_t frame = live_frame(id_of_slot(slot));
   prefetch(&slots_[static_cast<size_t>(slot)]);
   prefetch_range(frame_ptr(frame), bytes);
-  prefetch_range(frame_ptr(wrap(static_cast<uint64_t>(frame + num_envs_), num_frames_)), bytes);
+  prefetch_range(frame_ptr(provisional_frame(frame)), bytes);
 }
 
 void TransitionRing::save_replays(Writer& out) const {

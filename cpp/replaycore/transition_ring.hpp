@@ -104,6 +104,11 @@ class TransitionRing {
     const uint64_t modulus = static_cast<uint64_t>(m);
     return static_cast<int64_t>(x >= modulus ? x - modulus : x);
   }
+  // The frame a transition whose obs is in `frame` writes its next_obs to, provisionally:
+  // (frame + num_envs) % F, where the same stream's next obs will go.
+  int64_t provisional_frame(int64_t frame) const {
+    return wrap(static_cast<uint64_t>(frame + num_envs_), num_frames_);
+  }
   int64_t take_pool_frame();
 
   int64_t capacity_;
