@@ -25,11 +25,10 @@ class SumTree {
 
   explicit SumTree(int64_t capacity);
 
-  void set(int64_t index, double value);  // value >= 0
+  void set(int64_t index, double value);  // value >= 0; 0 takes the leaf out of both draws and min
   // set() of each (indices[i], values[i]) in order (a repeated index keeps its last value),
   // with the paths refreshed level by level together: O(count log8 n).
   void set_batch(const int64_t* indices, const double* values, int64_t count);
-  void clear(int64_t index) { set(index, 0.0); }
   double get(int64_t index) const { return node(sums_, 0, static_cast<size_t>(index)); }
   double total() const { return sums_[level_line_[top_]].value[0]; }
   double min() const { return mins_[min_line(top_)].value[0]; }  // +inf when no leaf is > 0

@@ -112,8 +112,8 @@ void test_sum_tree_prefix_search() {
   CHECK(tree.find_prefix(1.0) == 2);  // skips the zero leaf
   CHECK(tree.find_prefix(3.2) == 3);
   CHECK(tree.find_prefix(3.9999) == 4);
-  tree.clear(3);
-  tree.clear(4);
+  tree.set(3, 0.0);
+  tree.set(4, 0.0);
   CHECK(tree.min() == 1.0);
   CHECK(tree.find_prefix(3.5) == 2);  // past the end (rounding): the last positive leaf
 }
