@@ -32,6 +32,8 @@ PyObject* builtin_descr(int type_num) {
   return descr;
 }
 
+bool is_frame(int field) { return field == 0 || field == 3; }  // obs, next_obs: (rows, *obs_shape)
+
 int field_type(int field, ObsDtype dtype) {
   switch (field) {
     case 0:
@@ -72,8 +74,7 @@ py::object SampleBatches::make(py::ssize_t rows) const {
   dims[0] = rows;
   py::array fields[kFields];
   for (int i = 0; i < kFields; ++i) {
-    const bool frame = i == 0 || i == 3;
-    fields[i] = empty_array(field_type(i, dtype_), frame ? static_cast<int>(dims.size()) : 1, dims.data());
+    fields[i] = empty_array(field_type(i, dtype_), is_frame(i) ? static_cast<int>(dims.size()) : 1, dims.data());
   }
   return make_batch(fields);
 }
@@ -94,8 +95,7 @@ bool SampleBatches::reusable(PyObject* batch, py::ssize_t rows) const {
     const auto* array = py::detail::array_proxy(field);
     if ((array->flags & kFresh) != kFresh || array->base != nullptr) return false;
     if (array->descr != builtin_descr(field_type(i, dtype_))) return false;
-    const bool frame = i == 0 || i == 3;
-    const size_t nd = frame ? frame_dims_.size() : 1;
+    const size_t nd = is_frame(i) ? frame_dims_.size() : 1;
     if (static_cast<size_t>(array->nd) != nd || array->dimensions[0] != rows) return false;
     for (size_t d = 1; d < nd; ++d) {
       if (array->dimensions[d] != frame_dims_[d]) return false;
