@@ -128,7 +128,7 @@ class ReplayBuffer:
         torch tensors on it (:func:`replaycore.torch_output.batch_to_torch`: no copy on the CPU,
         pinned memory and a non-blocking transfer for CUDA); ``index`` stays numpy.
         """
-        batch: Batch = self._core.sample(batch_size)  # a Batch, built by the core (registered below)
+        batch: Batch = self._core.sample(batch_size)  # a Batch, built by the core (registered above)
         return batch if device is None else batch_to_torch(batch, device)
 
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
