@@ -104,6 +104,21 @@ def test_bad_input_raises_and_changes_nothing(buffer, call, error, message):
     assert snapshot(buffer) == before
 
 
+def test_a_priority_beyond_float32_is_refused_and_changes_nothing():
+    # PER's leaves are float32: (|td_error| + eps) ** alpha must stay at most 3.4e38.
+    buffer = rc.PrioritizedReplay(capacity=4, obs_shape=(2,), alpha=1.0, seed=0)
+    obs = np.zeros(2, np.uint8)
+    for _ in range(3):
+        buffer.add(obs, 0, 0.0, obs, False)
+    buffer.update_priorities([0, 1, 2], [1.0, 2.0, 3.0])
+    before = buffer.priorities([0, 1, 2]).tolist(), buffer.max_priority
+    with pytest.raises(ValueError, match=r"\*\* alpha must be at most 3.4e38 .* got td_error .* at position 1"):
+        buffer.update_priorities([0, 1, 2], [5.0, 1e39, 1.0])
+    assert (buffer.priorities([0, 1, 2]).tolist(), buffer.max_priority) == before
+    buffer.update_priorities([1], [1e38])  # the largest that fits is accepted and drawn
+    assert set(buffer.sample(8).index.tolist()) == {1}
+
+
 def test_sampling_an_empty_buffer_is_an_error():
     with pytest.raises(ValueError, match="empty buffer"):
         rc.UniformReplay(capacity=4, obs_shape=(2,)).sample(1)

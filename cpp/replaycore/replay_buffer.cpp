@@ -1,6 +1,7 @@
 #include "replay_buffer.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -260,10 +261,19 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const d
     slot_scratch_[i] = ring_.live_slot(ids[i]);
     tree_->prefetch_path(slot_scratch_[i]);
   }
+  // Every leaf is checked before anything changes, so a refused update changes nothing.
+  for (size_t i = 0; i < n; ++i) {
+    leaf_scratch_[i] = std::pow(std::fabs(td_errors[i]) + config_.eps, config_.alpha);
+    if (!(leaf_scratch_[i] <= SumTree::kMaxLeaf)) {
+      char got[32];
+      std::snprintf(got, sizeof got, "%.6g", td_errors[i]);
+      throw std::invalid_argument("(|td_error| + eps) ** alpha must be at most 3.4e38 (float32's largest), got td_error " +
+                                  std::string(got) + " at position " + std::to_string(i));
+    }
+  }
   for (size_t i = 0; i < n; ++i) {
     const double priority = std::fabs(td_errors[i]) + config_.eps;
     ring_.priority(slot_scratch_[i]) = priority;
-    leaf_scratch_[i] = std::pow(priority, config_.alpha);
     if (priority > max_priority_) max_priority_ = priority;
   }
   tree_->set_batch(slot_scratch_.data(), leaf_scratch_.data(), count);
@@ -498,12 +508,16 @@ void ReplayBuffer::load_state(Reader& in) {
   }
   if (tree_) {
     ring_.load_priorities(in);
+    if (!(max_priority_ > 0.0) || !(std::pow(max_priority_, config_.alpha) <= SumTree::kMaxLeaf)) {
+      Reader::fail("the largest priority is out of range");
+    }
     // The tree is a function of its leaves, so rebuilding it gives the saved tree exactly.
     for (uint64_t id = ring_.oldest_id(); id < ring_.total_added(); ++id) {
       const int64_t slot = ring_.slot_of(id);
       const double priority = ring_.priority(slot);
-      if (!(priority > 0.0) || !std::isfinite(priority)) Reader::fail("a priority is not a positive number");
-      tree_->set(slot, std::pow(priority, config_.alpha));
+      const double leaf = std::pow(priority, config_.alpha);
+      if (!(priority > 0.0) || !(leaf <= SumTree::kMaxLeaf)) Reader::fail("a priority is out of range");
+      tree_->set(slot, leaf);
     }
   }
   if (graph_) {

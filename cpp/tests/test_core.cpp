@@ -1,6 +1,7 @@
 // C++ tests of the core without Python, for ctest and the sanitizer build
 // (scripts/sanitize.sh). Each check aborts with its location on failure.
 #include <algorithm>
+#include <cfloat>
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
@@ -118,11 +119,29 @@ void test_sum_tree_prefix_search() {
   CHECK(tree.find_prefix(3.5) == 2);  // past the end (rounding): the last positive leaf
 }
 
-// Every level count around the fan-out (1, 8, 9, 64, 65 leaves, ...) against a linear scan,
-// with integer-valued leaves so that every prefix sum is exact.
+// Leaves are float32: a value is stored rounded to float, and a positive value below FLT_MIN
+// is stored as FLT_MIN, so it stays drawable.
+void test_sum_tree_float_leaves() {
+  SumTree tree(40);
+  tree.set(3, 0.1);
+  CHECK(tree.get(3) == static_cast<double>(0.1f));
+  CHECK(tree.total() == static_cast<double>(0.1f));
+  tree.set(3, 0.0);
+  tree.set(37, 1e-300);
+  CHECK(tree.get(37) == static_cast<double>(FLT_MIN));
+  CHECK(tree.min() == static_cast<double>(FLT_MIN));
+  CHECK(tree.find_prefix(0.0) == 37);
+  tree.set(37, SumTree::kMaxLeaf);
+  tree.set(0, SumTree::kMaxLeaf);
+  CHECK(tree.total() == 2.0 * static_cast<double>(FLT_MAX));  // the sums above the leaves are doubles
+}
+
+// Every level count around the fan-outs (16 leaves a line, 8 nodes above: 1, 16, 17, 128,
+// 129, 1025 leaves, ...) against a linear scan, with integer-valued leaves so that every
+// prefix sum is exact.
 void test_sum_tree_matches_linear_scan() {
   Rng rng(11);
-  for (const int64_t capacity : {1, 2, 8, 9, 63, 64, 65, 513, 5000}) {
+  for (const int64_t capacity : {1, 2, 8, 9, 15, 16, 17, 127, 128, 129, 1025, 5000}) {
     SumTree tree(capacity);
     std::vector<double> values(static_cast<size_t>(capacity), 0.0);
     std::vector<int64_t> batch_indices;
@@ -279,6 +298,7 @@ int main() {
   test_key_index_stays_exact_under_random_churn();
   test_key_index_oldest_first_follows_a_fifo();
   test_sum_tree_prefix_search();
+  test_sum_tree_float_leaves();
   test_sum_tree_matches_linear_scan();
   test_projection_is_exact_for_integer_observations();
   for (SamplerKind sampler : {SamplerKind::uniform, SamplerKind::prioritized, SamplerKind::topological,

@@ -18,6 +18,11 @@ class PrioritizedReplay(ReplayBuffer):
     so far (1.0 at first). Weights are ``(N P(i))^-beta`` divided by the largest weight any live
     transition could get (the one with the smallest priority). Anneal ``beta`` by assigning
     ``buffer.beta``.
+
+    The sum tree keeps ``p_i^alpha`` as float32 (24-bit relative precision per transition;
+    every sum above them is float64), so ``update_priorities`` refuses a ``td_error`` whose
+    ``(|td_error| + eps)^alpha`` exceeds 3.4e38. ``priorities()`` returns the exact float64
+    ``p_i``.
     """
 
     sampler = "prioritized"
