@@ -78,17 +78,18 @@ int main() {
              rounds, t[reps / 2]);
     }
   }
-  // (4) The memory part of an index-only PER sample: three dependent rounds, as an 8-ary sum
-  // tree descends: 32 random lines in its level-1 array (capacity / 8 doubles), then 32 in its
-  // leaf array (capacity doubles), then the 64 record and frame lines of the drawn slots.
+  // (4) The memory part of an index-only PER sample: three dependent rounds, as the sum tree
+  // descends (sum_tree.hpp): 32 random lines in its level-1 array (capacity / 16 doubles),
+  // then 32 in its float32 leaf array (4 bytes a leaf), then the 64 record and frame lines of
+  // the drawn slots. (Before float32 leaves: capacity / 8 doubles and 8 bytes a leaf.)
   for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
-    const size_t level1 = 0, leaves = capacity, slots = 2 * capacity * 8;  // byte offsets in `a`
+    const size_t level1 = 0, leaves = capacity, slots = capacity * 8;  // byte offsets in `a`
     vector<double> t;
     for (int r = 0; r < reps; ++r) {
       const uint8_t* at[64];
       auto t0 = clk::now();
-      for (const auto& [base, bytes, lines] : {std::tuple<size_t, size_t, int>{level1, capacity, 32},
-                                               std::tuple<size_t, size_t, int>{leaves, capacity * 8, 32},
+      for (const auto& [base, bytes, lines] : {std::tuple<size_t, size_t, int>{level1, capacity / 2, 32},
+                                               std::tuple<size_t, size_t, int>{leaves, capacity * 4, 32},
                                                std::tuple<size_t, size_t, int>{slots, capacity * 48, 64}}) {
         for (int i = 0; i < lines; ++i) {
           at[i] = a + base + (rng() % (bytes / 64)) * 64;

@@ -135,17 +135,17 @@ inline int SumTree::descend_leaves(const LeafLine& leaves, double mass) {
   // The half first: the mass of the first eight leaves (in double) decides which half holds
   // `mass`, then the eight-child step runs on that half. Prefixes in the second half are
   // (first half's sum) + (their own prefix): non-decreasing, as the step requires.
-  double first[kFanout];
-  for (int c = 0; c < kFanout; ++c) first[c] = static_cast<double>(leaves.value[c]);
-  const double first_mass = sum8(first);
+  double wide[kLeafFanout];
+  for (int c = 0; c < kLeafFanout; ++c) wide[c] = static_cast<double>(leaves.value[c]);
+  const double first_mass = sum8(wide);
   const int half = static_cast<int>(mass >= first_mass);  // a select, not a branch: either half is as likely
   const double skipped[2] = {0.0, first_mass};
-  const float* v = leaves.value + half * kFanout;
+  const double* v = wide + half * kFanout;
   mass -= skipped[half];
   double prefix = 0.0;
   int below = 0;
   for (int c = 0; c < kFanout; ++c) {
-    prefix += static_cast<double>(v[c]);
+    prefix += v[c];
     below += prefix <= mass ? 1 : 0;
   }
   int leaf = half * kFanout + below;
