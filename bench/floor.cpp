@@ -1,7 +1,7 @@
 // Memory floor for sampling: (1) streaming read bandwidth; (2) the best random gather of
 // 2 x 32 frames of 400 bytes from a 40 MB ring (all 64 frames prefetched, then copied);
-// (3) the random line reads of an index-only sample at capacity 1e5 and 1e7, and (4) those of
-// an index-only PER sample.
+// (3) the random line reads of an index-only sample at capacity 1e5 and 1e7, (4) those of an
+// index-only PER sample, and (5) the cost of random lines as their region grows.
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -51,57 +51,77 @@ int main() {
   sort(times.begin(), times.end());
   printf("random gather of 64 x 400 B from a 40 MB ring: median %.2f us (%.1f GB/s), p10 %.2f us\n",
          times[reps / 2], 2 * B * F / times[reps / 2] / 1e3, times[reps / 10]);
-  // (3) The memory part of an index-only sample (16-byte frames) at capacity 1e5 and 1e7:
-  // 32 slot records (32 B) and 32 frames (16 B) at random, every line requested first, then
-  // read: one round of 64 independent misses (UER), and two dependent rounds (USR: a bucket
-  // member first, then the record and frame it names). Regions of capacity x 48 bytes.
-  for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
-    const size_t records = 0, frames = capacity * 32;
-    for (const int rounds : {1, 2}) {
-      vector<double> t;
-      for (int r = 0; r < reps; ++r) {
-        const uint8_t* at[64];
-        auto t0 = clk::now();
-        for (int round = 0; round < rounds; ++round) {
-          for (size_t i = 0; i < 32; ++i) {
-            at[2 * i] = a + records + (rng() % capacity) * 32;
-            at[2 * i + 1] = a + frames + (rng() % capacity) * 16;
-            __builtin_prefetch(at[2 * i]);
-            __builtin_prefetch(at[2 * i + 1]);
-          }
-          for (size_t i = 0; i < 64; ++i) s += *at[i];
-        }
-        t.push_back(chrono::duration<double, micro>(clk::now() - t0).count());
-      }
-      sort(t.begin(), t.end());
-      printf("index-only sample memory, capacity %zu, %d round(s) of 64 random lines: median %.2f us\n", capacity,
-             rounds, t[reps / 2]);
-    }
-  }
-  // (4) The memory part of an index-only PER sample: three dependent rounds, as the sum tree
-  // descends (sum_tree.hpp): 32 random lines in its level-1 array (capacity / 16 doubles),
-  // then 32 in its float32 leaf array (4 bytes a leaf), then the 64 record and frame lines of
-  // the drawn slots. (Before float32 leaves: capacity / 8 doubles and 8 bytes a leaf.)
-  for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
-    const size_t level1 = 0, leaves = capacity, slots = capacity * 8;  // byte offsets in `a`
+  // Dependent rounds of random lines, as a sample's index lookups make them. A round requests
+  // every line it reads, then reads them; each region contributes `lines` random lines of its
+  // `bytes` at byte offset `base` in `a`. The offsets are drawn before the clock starts, and
+  // each round's addresses add a value read in the round before (0 at run time, since `a` is
+  // all ones, but unknown until those lines arrive), so a round cannot start early.
+  struct Region {
+    size_t base, bytes;
+    int lines;
+  };
+  using Round = vector<Region>;
+  auto rounds_time = [&](const vector<Round>& rounds) {
     vector<double> t;
+    vector<size_t> offsets;
     for (int r = 0; r < reps; ++r) {
-      const uint8_t* at[64];
+      offsets.clear();
+      for (const Round& round : rounds)
+        for (const Region& region : round)
+          for (int i = 0; i < region.lines; ++i) offsets.push_back(region.base + (rng() % (region.bytes / 64)) * 64);
+      const uint8_t* at[128];
+      size_t next = 0;
+      uint64_t carried = 0;
       auto t0 = clk::now();
-      for (const auto& [base, bytes, lines] : {std::tuple<size_t, size_t, int>{level1, capacity / 2, 32},
-                                               std::tuple<size_t, size_t, int>{leaves, capacity * 4, 32},
-                                               std::tuple<size_t, size_t, int>{slots, capacity * 48, 64}}) {
-        for (int i = 0; i < lines; ++i) {
-          at[i] = a + base + (rng() % (bytes / 64)) * 64;
-          __builtin_prefetch(at[i]);
+      for (const Round& round : rounds) {
+        int k = 0;
+        for (const Region& region : round) {
+          for (int i = 0; i < region.lines; ++i, ++k) {
+            at[k] = a + offsets[next++] + carried;
+            __builtin_prefetch(at[k]);
+          }
         }
-        for (int i = 0; i < lines; ++i) s += *at[i];
+        uint64_t sum = 0;
+        for (int i = 0; i < k; ++i) sum += *at[i];
+        carried = sum - static_cast<uint64_t>(k);
+        s += sum;
       }
       t.push_back(chrono::duration<double, micro>(clk::now() - t0).count());
     }
     sort(t.begin(), t.end());
+    return t[reps / 2];
+  };
+  // (3) The memory part of an index-only sample (16-byte frames) at capacity 1e5 and 1e7: 32
+  // slot records (32 B) and 32 frames (16 B) at random, regions of capacity x 48 bytes: UER's
+  // one round of 64 independent lines; USR's two dependent rounds (32 bucket members, 4 bytes
+  // a slot, then the records and frames they name); and USR's 96 lines as one round, which
+  // no implementation beats (it ignores that the members name the records).
+  for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
+    const Round data = {{0, capacity * 32, 32}, {capacity * 32, capacity * 16, 32}};
+    const Region members = {capacity * 48, capacity * 4, 32};
+    printf("index-only sample memory, capacity %zu: UER's round of 64 lines %.2f us, USR's two rounds %.2f us, "
+           "USR's lines in one round %.2f us (medians)\n",
+           capacity, rounds_time({data}), rounds_time({{members}, data}),
+           rounds_time({{members, data[0], data[1]}}));
+  }
+  // (4) The memory part of an index-only PER sample: three dependent rounds, as the sum tree
+  // descends (sum_tree.hpp): 32 random lines in its level-1 array (capacity / 16 doubles),
+  // then 32 in its float32 leaf array (4 bytes a leaf), then the 64 record and frame lines of
+  // the drawn slots. At 1e7 also the all-double 8-ary tree it replaced (capacity / 8 doubles,
+  // 8 bytes a leaf), and the same rounds without the level-1 one (what no layout reaches).
+  for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
+    const Round data = {{capacity * 8, capacity * 48, 64}};
     printf("index-only PER sample memory, capacity %zu, three dependent rounds: median %.2f us\n", capacity,
-           t[reps / 2]);
+           rounds_time({{{0, capacity / 2, 32}}, {{capacity, capacity * 4, 32}}, data}));
+    if (capacity < 10000000) continue;
+    printf("  the all-double 8-ary tree's rounds: median %.2f us\n",
+           rounds_time({{{0, capacity, 32}}, {{capacity, capacity * 8, 32}}, {{capacity * 9, capacity * 48, 64}}}));
+    printf("  without the level-1 round: median %.2f us\n", rounds_time({{{capacity, capacity * 4, 32}}, data}));
+  }
+  // (5) One round of 64 random lines as its region grows: where the cache ends for a random
+  // access pattern on this machine.
+  for (const size_t mb : {2, 8, 32, 128, 512}) {
+    printf("64 random lines in a %zu MB region: median %.2f us\n", mb, rounds_time({{{0, mb << 20, 64}}}));
   }
   printf("(checksum %llu)\n", (unsigned long long)s);
   return 0;

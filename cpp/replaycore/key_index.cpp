@@ -92,7 +92,7 @@ int64_t KeyIndex::draw_slot(Rng& rng) const {
   return draw_slot_in(id, rng);
 }
 
-void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots) const {
+void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots, SlotHook on_slot, const void* context) const {
   constexpr int64_t kChunk = 32;
   const int32_t* picked[kChunk];
   for (int64_t start = 0; start < count; start += kChunk) {
@@ -104,7 +104,10 @@ void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots) const {
       picked[i] = members.data + rng.below(members.size);
       prefetch(picked[i]);
     }
-    for (int64_t i = 0; i < n; ++i) slots[start + i] = *picked[i];
+    for (int64_t i = 0; i < n; ++i) {
+      slots[start + i] = *picked[i];
+      if (on_slot) on_slot(context, slots[start + i]);
+    }
   }
 }
 

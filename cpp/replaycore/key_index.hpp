@@ -49,8 +49,11 @@ class KeyIndex {
   // Uniform key, then a uniform slot of that key. Requires num_keys() > 0.
   int64_t draw_slot(Rng& rng) const;
   // `count` independent draw_slot() calls (the same RNG stream and results), with the slot
-  // reads of a chunk overlapped: O(count).
-  void draw_slots(Rng& rng, int64_t count, int64_t* slots) const;
+  // reads of a chunk overlapped: O(count). on_slot(context, slot), when given, runs as each
+  // slot is read, so a caller can request the slot's data while the other reads finish.
+  using SlotHook = void (*)(const void* context, int64_t slot);
+  void draw_slots(Rng& rng, int64_t count, int64_t* slots, SlotHook on_slot = nullptr,
+                  const void* context = nullptr) const;
   // Uniform slot among those of one bucket.
   int64_t draw_slot_in(int32_t bucket, Rng& rng) const;
 

@@ -22,6 +22,12 @@ int64_t element_count(const std::vector<int64_t>& shape) {
   return n;
 }
 
+// A draw's hook (SumTree::LeafHook, KeyIndex::SlotHook): requests the lines the gather will
+// read for `slot`, so they arrive while the other draws of the batch finish.
+void prefetch_transition(const void* ring, int64_t slot) {
+  static_cast<const TransitionRing*>(ring)->prefetch_slot(slot);
+}
+
 uint64_t state_action_key(uint64_t state_key, int64_t action) {
   return hash_combine(state_key, static_cast<uint64_t>(action));
 }
@@ -158,9 +164,7 @@ void ReplayBuffer::draw_prioritized(int64_t count, uint64_t* ids, float* weights
   }
   // Each found leaf's transition is requested at once, so the gather's misses overlap the
   // rest of the descents.
-  tree_->find_prefix_batch(
-      mass_scratch_.data(), count, slot_scratch_.data(),
-      [](const void* ring, int64_t slot) { static_cast<const TransitionRing*>(ring)->prefetch_slot(slot); }, &ring_);
+  tree_->find_prefix_batch(mass_scratch_.data(), count, slot_scratch_.data(), prefetch_transition, &ring_);
   // w_i = (N P(i))^-beta / max_j (N P(j))^-beta = (p_i^alpha / min_j p_j^alpha)^-beta.
   // The weights are float32, so they are computed in float (powf, within an ulp or two of
   // the double formula rounded to float, and about twice as fast).
@@ -181,7 +185,8 @@ void ReplayBuffer::draw(int64_t count, uint64_t* ids, float* weights) {
     case SamplerKind::uniform_state_action: {
       const KeyIndex& index = config_.sampler == SamplerKind::uniform_state ? *states_ : *state_actions_;
       slot_scratch_.resize(static_cast<size_t>(count));
-      index.draw_slots(rng_, count, slot_scratch_.data());
+      // As with PER's leaves: each drawn slot's transition is requested at once.
+      index.draw_slots(rng_, count, slot_scratch_.data(), prefetch_transition, &ring_);
       for (int64_t i = 0; i < count; ++i) {
         ids[i] = ring_.id_of_slot(slot_scratch_[static_cast<size_t>(i)]);
         weights[i] = 1.0f;
