@@ -168,11 +168,10 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
 }
 
 void TransitionRing::prefetch_slot(int64_t slot) const {
-  const size_t bytes = static_cast<size_t>(frame_bytes_);
   const int64_t frame = live_frame(id_of_slot(slot));
   prefetch(&slots_[static_cast<size_t>(slot)]);
-  prefetch_range(frame_ptr(frame), bytes);
-  prefetch_range(frame_ptr(provisional_frame(frame)), bytes);
+  prefetch(frame_ptr(frame));
+  prefetch(frame_ptr(provisional_frame(frame)));
 }
 
 void TransitionRing::save_replays(Writer& out) const {

@@ -57,8 +57,11 @@ class TransitionRing {
   void gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions, float* rewards,
               bool* terminated, bool* truncated) const;
 
-  // Requests the lines gather() will read for the live transition in `slot` (its record, obs
-  // frame and provisional next_obs frame). A hint only.
+  // Requests the first lines gather() will read for the live transition in `slot`: its record
+  // and the first line of its obs and provisional next_obs frames (a draw's hook calls this
+  // while the batch's other draws are still reading; the gather requests the rest). Requesting
+  // whole 400-byte frames here filled the line-fill buffers during USR's draws and made the
+  // reference sample 7 % slower. A hint only.
   void prefetch_slot(int64_t slot) const;
 
   const uint8_t* obs_frame(uint64_t id) const;
