@@ -145,8 +145,11 @@ void ReplayBuffer::add(int64_t count, const uint8_t* obs, const uint8_t* next_ob
 void ReplayBuffer::draw_uniform(int64_t count, uint64_t* ids, float* weights) {
   const uint64_t oldest = ring_.oldest_id();
   const uint64_t live = static_cast<uint64_t>(ring_.size());
+  // Each transition is requested as it is drawn, so all the batch's misses are in flight
+  // together (the gather, chunked by 16, would otherwise wait for them in two rounds).
   for (int64_t i = 0; i < count; ++i) {
     ids[i] = oldest + rng_.below(live);
+    ring_.prefetch_slot(ring_.live_slot(ids[i]));
     weights[i] = 1.0f;
   }
 }
