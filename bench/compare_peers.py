@@ -10,7 +10,8 @@ per-call time of several short blocks of calls; a ratio is computed inside each 
 that round's times, and the table reports the median ratio over rounds and its spread
 (min-max). Absolute times drift on a shared machine; the ratios are what the targets bound.
 
---scaling  the index-only cases (16-byte observations): sample time at capacity 10^7 / 10^5.
+--scaling  the index-only cases (16-byte observations): sample time at capacity 10^7 / 10^5
+           (--scaling-calls 4000 --blocks 5: each buffer's steady state; see docs/performance.md).
 --memory   peak RSS of a full 1,000,000-transition buffer (one subprocess per layout).
 --threads  a second Python thread adding while the main thread samples (GIL release check).
 """
@@ -209,7 +210,7 @@ def scaling(args):
     for _ in range(args.rounds):
         order.shuffle(cases)
         for name, run in cases:
-            times[name].append(time_case(run, max(args.calls // args.blocks, 1), args.blocks))
+            times[name].append(time_case(run, args.scaling_calls or max(args.calls // args.blocks, 1), args.blocks))
     ratios = {}
     big = args.scaling_capacity
     for kind in ("uer", "per", "usr"):
@@ -367,6 +368,10 @@ def main(argv=None):
     parser.add_argument("--no-compare", action="store_true", help="skip the main comparison")
     parser.add_argument("--scaling", action="store_true")
     parser.add_argument("--scaling-capacity", type=int, default=10_000_000)
+    parser.add_argument("--scaling-calls", type=int, default=0,
+                        help="calls per timed block in --scaling (default --calls / --blocks); blocks of "
+                             "thousands measure one buffer's steady state, short ones include re-warming it "
+                             "after the other buffers' blocks")
     parser.add_argument("--memory", action="store_true")
     parser.add_argument("--threads", action="store_true")
     parser.add_argument("--thread-seconds", type=float, default=2.0)
