@@ -56,7 +56,10 @@ for kind, kw in (('uer', {'track_states': False}), ('uer', {}), ('usr', {}), ('u
     single = min(timeit.repeat(run_single, number=1, repeat=9)) / 4096 * 1e6
     print(f"{kind}{'-notrack' if kw else ''}: add_batch fixed {fixed:.3f} us + {row:.3f} us per row; "
           f"add {single:.3f} us; add_batch(8) per row / add = {(fixed / 8 + row) / single:.2f}")
-small = rc.make_buffer('uer', capacity=1000, obs_shape=(16,), seed=0, track_states=False)
-fill(lambda c: small.add_batch(*c), 1000, make_frames((16,)))
-print('fixed sample overhead (uer, capacity 1000, 16-byte obs, no state tracking):',
-      f"{min(timeit.repeat(lambda: small.sample(32), number=5000, repeat=7)) / 5000 * 1e6:.2f} us")
+# The fixed work of a sample: a 1,000-transition 16-byte buffer, everything cached (the
+# state-keyed USR keeps its keys; UER and PER do not need them).
+for kind, kw in (('uer', {'track_states': False}), ('usr', {}), ('per', {'track_states': False})):
+    small = rc.make_buffer(kind, capacity=1000, obs_shape=(16,), seed=0, **kw)
+    fill(lambda c: small.add_batch(*c), 1000, make_frames((16,)))
+    t = min(timeit.repeat(lambda: small.sample(32), number=5000, repeat=7)) / 5000 * 1e6
+    print(f"fixed sample overhead ({kind}, capacity 1000, 16-byte obs): {t:.2f} us")
