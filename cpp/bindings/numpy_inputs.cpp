@@ -41,7 +41,6 @@ bool is_exact_array(py::handle value, int type_num, py::ssize_t leading, const p
   return true;
 }
 
-
 std::string dtype_str(const py::dtype& dtype) { return py::str(static_cast<const py::object&>(dtype)); }
 
 py::array as_ndarray(py::handle value, const char* name) {

@@ -1,10 +1,8 @@
 #include "key_index.hpp"
 
 #include <algorithm>
-
 #include <stdexcept>
 
-#include "prefetch.hpp"
 #include "huge_pages.hpp"
 
 namespace replaycore {
@@ -98,12 +96,7 @@ void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots, SlotHook on_s
   for (int64_t start = 0; start < count; start += kChunk) {
     const int64_t n = std::min(count - start, kChunk);
     // Draw in draw_slot()'s order (key, then position); request each picked entry.
-    for (int64_t i = 0; i < n; ++i) {
-      const int32_t id = dense_[static_cast<size_t>(rng.below(dense_.size()))];
-      const Members members = members_of(id);
-      picked[i] = members.data + rng.below(members.size);
-      prefetch(picked[i]);
-    }
+    for (int64_t i = 0; i < n; ++i) picked[i] = pick_member(dense_[static_cast<size_t>(rng.below(dense_.size()))], rng);
     for (int64_t i = 0; i < n; ++i) {
       slots[start + i] = *picked[i];
       if (on_slot) on_slot(context, slots[start + i]);

@@ -56,6 +56,15 @@ class KeyIndex {
                   const void* context = nullptr) const;
   // Uniform slot among those of one bucket.
   int64_t draw_slot_in(int32_t bucket, Rng& rng) const;
+  // draw_slot_in's draw without the read: the chosen member's address, its line requested,
+  // so that a batch of draws can read their members after all the requests (the same RNG
+  // stream as draw_slot_in).
+  const int32_t* pick_member(int32_t bucket, Rng& rng) const {
+    const Members members = members_of(bucket);
+    const int32_t* picked = members.data + rng.below(members.size);
+    prefetch(picked);
+    return picked;
+  }
 
   int32_t find(uint64_t key) const;  // bucket id, or kAbsent
   void prefetch_key(uint64_t key) const { bucket_of_key_.prefetch_key(key); }  // hints find(key)

@@ -114,7 +114,7 @@ void ReplayBuffer::index_new(uint64_t id, uint64_t state_key, uint64_t next_key)
     ring_.priority(slot) = max_priority_;
     if (max_priority_ != pow_base_) {  // max_priority_^alpha, recomputed only when it changes
       pow_base_ = max_priority_;
-      pow_value_ = std::pow(max_priority_, config_.alpha);
+      pow_value_ = priority_leaf(max_priority_);
     }
     tree_->set(slot, pow_value_);
   }
@@ -271,7 +271,7 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const d
   }
   // Every leaf is checked before anything changes, so a refused update changes nothing.
   for (size_t i = 0; i < n; ++i) {
-    leaf_scratch_[i] = std::pow(std::fabs(td_errors[i]) + config_.eps, config_.alpha);
+    leaf_scratch_[i] = priority_leaf(std::fabs(td_errors[i]) + config_.eps);
     if (!(leaf_scratch_[i] <= SumTree::kMaxLeaf)) {
       char got[32];
       std::snprintf(got, sizeof got, "%.6g", td_errors[i]);
@@ -516,14 +516,14 @@ void ReplayBuffer::load_state(Reader& in) {
   }
   if (tree_) {
     ring_.load_priorities(in);
-    if (!(max_priority_ > 0.0) || !(std::pow(max_priority_, config_.alpha) <= SumTree::kMaxLeaf)) {
+    if (!(max_priority_ > 0.0) || !(priority_leaf(max_priority_) <= SumTree::kMaxLeaf)) {
       Reader::fail("the largest priority is out of range");
     }
     // The tree is a function of its leaves, so rebuilding it gives the saved tree exactly.
     for (uint64_t id = ring_.oldest_id(); id < ring_.total_added(); ++id) {
       const int64_t slot = ring_.slot_of(id);
       const double priority = ring_.priority(slot);
-      const double leaf = std::pow(priority, config_.alpha);
+      const double leaf = priority_leaf(priority);
       if (!(priority > 0.0) || !(leaf <= SumTree::kMaxLeaf)) Reader::fail("a priority is out of range");
       tree_->set(slot, leaf);
     }

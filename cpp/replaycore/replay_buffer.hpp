@@ -18,6 +18,7 @@
 // Thread safety: every public method takes the buffer's mutex, so one thread may add while
 // another samples. sample() draws and gathers under one lock, so the data it returns is
 // always that of the ids it returns.
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -148,6 +149,8 @@ class ReplayBuffer {
   void draw(int64_t count, uint64_t* ids, float* weights);
   void record_replays(int64_t count, const int64_t* slots);
   void require_encoder(const char* what) const;
+  // PER's sum-tree leaf for a raw priority p: p^alpha (callers check it against kMaxLeaf).
+  double priority_leaf(double priority) const { return std::pow(priority, config_.alpha); }
   const KeyIndex& index_for(CountKind kind) const;
 
   ReplayConfig config_;

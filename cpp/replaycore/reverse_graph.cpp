@@ -75,10 +75,7 @@ void ReverseGraph::expand_batch(const uint64_t* keys, int64_t count, int max_pre
     if (node[i] != KeyIndex::kAbsent) nodes_.prefetch_bucket(node[i]);
   }
   for (int64_t i = 0; i < count; ++i) {  // a uniform incoming edge of each node
-    if (node[i] == KeyIndex::kAbsent) continue;
-    const KeyIndex::Members incoming = nodes_.members_of(node[i]);
-    picked[i] = incoming.data + rng.below(incoming.size);
-    prefetch(picked[i]);
+    if (node[i] != KeyIndex::kAbsent) picked[i] = nodes_.pick_member(node[i], rng);
   }
   for (int64_t i = 0; i < count; ++i) {
     if (node[i] == KeyIndex::kAbsent) continue;
@@ -86,10 +83,7 @@ void ReverseGraph::expand_batch(const uint64_t* keys, int64_t count, int max_pre
     edges_.prefetch_bucket(edge[i]);
   }
   for (int64_t i = 0; i < count; ++i) {  // a uniform transition on that edge
-    if (node[i] == KeyIndex::kAbsent) continue;
-    const KeyIndex::Members transitions = edges_.members_of(edge[i]);
-    picked[i] = transitions.data + rng.below(transitions.size);
-    prefetch(picked[i]);
+    if (node[i] != KeyIndex::kAbsent) picked[i] = edges_.pick_member(edge[i], rng);
   }
   for (int64_t i = 0; i < count; ++i) {
     if (node[i] == KeyIndex::kAbsent) continue;
