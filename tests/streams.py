@@ -24,10 +24,11 @@ def states_of(obs: np.ndarray) -> np.ndarray:
 
 
 def add_state_stream(buffer, states, actions=None, terminal_every: int | None = None) -> None:
-    """Adds one transition per entry of `states` (state s -> state s, reward 0)."""
+    """Adds one transition per entry of `states` (state s -> state s, reward 0), with observations
+    of the buffer's shape and dtype."""
     states = np.asarray(states)
     actions = np.zeros(len(states), np.int64) if actions is None else np.asarray(actions)
-    obs = np.stack([state_obs(int(s)) for s in states])
+    obs = np.stack([state_obs(int(s), buffer.obs_shape, buffer.obs_dtype) for s in states])
     terminated = np.zeros(len(states), bool)
     if terminal_every:
         terminated[terminal_every - 1 :: terminal_every] = True

@@ -2,6 +2,7 @@
 
 import os
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,14 +11,19 @@ from streams import add_state_stream, state_obs
 import replaycore as rc
 
 
-def busy_buffer(name, seed=0, **kwargs):
+# Observations of 4 bytes live inline in the ring's records; 24 bytes go to frames and the pool.
+LAYOUTS = {"inline": (4,), "frames": (24,)}
+
+
+def busy_buffer(name, seed=0, obs_shape=(4,), **kwargs):
     """A buffer that has wrapped, pooled episode ends, priorities and a TER sweep in flight."""
-    buffer = rc.make_buffer(name, capacity=50, obs_shape=(4,), seed=seed, **kwargs)
+    buffer = rc.make_buffer(name, capacity=50, obs_shape=obs_shape, seed=seed, **kwargs)
     rng = np.random.default_rng(seed)
     for _ in range(12):
         n = int(rng.integers(3, 15))
         add_state_stream(buffer, rng.integers(0, 20, size=n), rng.integers(0, 3, size=n), terminal_every=4)
-        buffer.add(state_obs(int(rng.integers(0, 20))), 1, 1.0, state_obs(99), True)  # pooled next_obs
+        end = state_obs(int(rng.integers(0, 20)), obs_shape), state_obs(99, obs_shape)
+        buffer.add(end[0], 1, 1.0, end[1], True)  # pooled next_obs
         batch = buffer.sample(8)
         buffer.update_priorities(batch.index, rng.normal(size=8))
     return buffer
@@ -43,9 +49,10 @@ def assert_same(trace_a, trace_b):
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
 @pytest.mark.parametrize("name", sorted(rc.BUFFERS))
-def test_save_and_load_continue_exactly_like_the_original(tmp_path, name):
-    original = busy_buffer(name)
+def test_save_and_load_continue_exactly_like_the_original(tmp_path, name, layout):
+    original = busy_buffer(name, obs_shape=LAYOUTS[layout])
     path = tmp_path / "buffer.rpc"
     original.save(path)
     loaded = rc.load(path)
@@ -56,6 +63,31 @@ def test_save_and_load_continue_exactly_like_the_original(tmp_path, name):
     for a, b in zip(original.get(everything), loaded.get(everything)):
         np.testing.assert_array_equal(a, b)
     assert_same(continue_run(original), continue_run(loaded))
+
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.mark.parametrize("history", ["wrapped", "unwrapped"])
+def test_frame_layout_checkpoints_of_small_observations_load(tmp_path, history):
+    """Checkpoints do not depend on where the ring keeps small observations: files written by
+    1dfcca2, which kept 4-byte observations in frames and a pool (tests/data/make_frame_layout_checkpoints.py),
+    load into the inline layout with every transition and counter intact, and are written back in
+    the same format (byte for byte when no pooled frame was ever freed and reused)."""
+    saved = DATA / f"frame_layout_{history}.rpc"
+    expected = np.load(DATA / f"frame_layout_{history}.npz")
+    loaded = rc.load(saved)
+    live = loaded.get(np.arange(loaded.oldest_index, loaded.total_added))
+    assert int(expected["pooled"]) > 0
+    for i, column in enumerate(live):
+        np.testing.assert_array_equal(column, expected[f"arr_{i}"])
+    np.testing.assert_array_equal(loaded.replay_counts("transition"), expected["replays"])
+    again = tmp_path / "again.rpc"
+    loaded.save(again)
+    if history == "unwrapped":
+        assert again.read_bytes() == saved.read_bytes()
+    reloaded = rc.load(again)
+    assert_same(continue_run(loaded), continue_run(reloaded))
 
 
 @pytest.mark.parametrize("name", sorted(rc.BUFFERS))

@@ -39,11 +39,17 @@ def check_live_steps(buffer, steps):
         np.testing.assert_array_equal(column, expected)
 
 
+# Observations of at most 16 bytes live inline in the ring's records; larger ones in frames.
+LAYOUTS = {"inline": (3,), "frames": (3, 5, 2)}
+
+
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
 @pytest.mark.parametrize("dtype", [np.uint8, np.bool_, np.float32])
-def test_read_back_is_exact_at_episode_ends_and_after_wrap(dtype):
+def test_read_back_is_exact_at_episode_ends_and_after_wrap(dtype, layout):
     rng = np.random.default_rng(0)
-    buffer = rc.UniformReplay(capacity=37, obs_shape=(3, 5), obs_dtype=dtype, seed=0)
-    steps = random_episodes(rng, 200, (3, 5), dtype)
+    shape = LAYOUTS[layout]
+    buffer = rc.UniformReplay(capacity=37, obs_shape=shape, obs_dtype=dtype, seed=0)
+    steps = random_episodes(rng, 200, shape, dtype)
     for i, step in enumerate(steps):
         buffer.add(*step)
         if i % 17 == 0 or i == len(steps) - 1:
@@ -64,8 +70,8 @@ def test_an_observation_is_stored_once_inside_an_episode():
 
 def test_episode_ends_pool_their_next_obs_and_release_it_on_eviction():
     rng = np.random.default_rng(2)
-    buffer = rc.UniformReplay(capacity=60, obs_shape=(8,), seed=0)
-    steps = random_episodes(rng, 400, (8,), np.uint8)
+    buffer = rc.UniformReplay(capacity=60, obs_shape=(24,), seed=0)
+    steps = random_episodes(rng, 400, (24,), np.uint8)
     ends_live = []
     for i, step in enumerate(steps):
         buffer.add(*step)
@@ -79,17 +85,31 @@ def test_episode_ends_pool_their_next_obs_and_release_it_on_eviction():
     check_live_steps(buffer, steps)
 
 
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
 @pytest.mark.parametrize("num_envs", [1, 3])
-def test_vectorised_streams_share_observations_per_env(num_envs):
+def test_vectorised_streams_share_observations_per_env(num_envs, layout):
     rng = np.random.default_rng(3)
-    buffer = rc.UniformReplay(capacity=45, obs_shape=(6,), seed=0, num_envs=num_envs)
-    steps = random_episodes(rng, 300, (6,), np.uint8, num_envs=num_envs)
+    shape = LAYOUTS[layout]
+    buffer = rc.UniformReplay(capacity=45, obs_shape=shape, seed=0, num_envs=num_envs)
+    steps = random_episodes(rng, 300, shape, np.uint8, num_envs=num_envs)
     for start in range(0, 300, num_envs):
         rows = steps[start : start + num_envs]
         buffer.add_batch(*[np.array([row[f] for row in rows]) for f in range(6)])
     check_live_steps(buffer, steps)
     episode_ends = sum(s[4] or s[5] for s in steps[-45:])
     assert buffer.pooled_frames <= episode_ends
+
+
+def test_small_observations_are_kept_inline_with_nothing_pooled():
+    rng = np.random.default_rng(5)
+    buffer = rc.UniformReplay(capacity=60, obs_shape=(4,), obs_dtype=np.float32, seed=0)  # 16 bytes
+    steps = random_episodes(rng, 400, (4,), np.float32)
+    for step in steps:
+        buffer.add(*step)
+        assert buffer.pooled_frames == 0
+    check_live_steps(buffer, steps)
+    assert buffer.observation_bytes == 60 * 32  # obs and next_obs in each record's second half
+    assert rc.UniformReplay(capacity=60, obs_shape=(17,), seed=0).observation_bytes == 61 * 17  # frames
 
 
 def test_add_batch_equals_one_add_per_row():

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <new>
 #include <stdexcept>
 
 #include "prefetch.hpp"
@@ -10,34 +11,56 @@
 namespace replaycore {
 
 namespace {
-// Writes field(r) of every record in Writer::vector's format (length, then the values),
+// Chunks of this many ids: the gather requests a chunk's lines, then copies them (the lines of
+// 16 reference transitions, 16 x 2 frames, stay within L1/L2).
+constexpr int64_t kGatherChunk = 16;
+}  // namespace
+
+void TransitionRing::AlignedDelete::operator()(uint8_t* p) const { ::operator delete(p, std::align_val_t{64}); }
+
+TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs)
+    : capacity_(capacity),
+      frame_bytes_(frame_bytes),
+      num_envs_(num_envs),
+      num_frames_(capacity + num_envs),
+      record_stride_(frame_bytes <= kInlineFrameBytes ? sizeof(InlineRecord) : sizeof(Slot)) {
+  if (capacity <= 0) throw std::invalid_argument("capacity must be positive");
+  if (frame_bytes <= 0) throw std::invalid_argument("observations must have at least one byte");
+  if (num_envs <= 0 || num_envs > capacity) throw std::invalid_argument("num_envs must be in [1, capacity]");
+  if (capacity > kMaxCapacity) throw std::invalid_argument("capacity must be at most 2^29");
+  if (!inline_frames()) {
+    frames_.reset(new uint8_t[static_cast<size_t>(num_frames_ * frame_bytes_)]);
+    advise_huge_pages(frames_.get(), static_cast<size_t>(num_frames_ * frame_bytes_));
+  }
+  const size_t record_bytes = static_cast<size_t>(capacity * record_stride_);
+  records_.reset(static_cast<uint8_t*>(::operator new(record_bytes, std::align_val_t{64})));
+  advise_huge_pages(records_.get(), record_bytes);  // before the records are first written
+  for (int64_t slot = 0; slot < capacity; ++slot) {
+    uint8_t* at = records_.get() + slot * record_stride_;
+    if (inline_frames()) {
+      new (at) InlineRecord{};
+    } else {
+      new (at) Slot{};
+    }
+  }
+}
+
+// Writes field(record) of every slot in Writer::vector's format (length, then the values),
 // through a fixed buffer: O(1) extra memory. The checkpoint hash is chunking-independent.
-template <typename T, typename Record, typename Field>
-void write_column(Writer& out, const std::vector<Record>& records, Field field) {
+template <typename T, typename Field>
+void TransitionRing::write_column(Writer& out, Field field) const {
   constexpr size_t kChunk = 4096;
   T chunk[kChunk];
-  out.value<uint64_t>(records.size());
+  out.value<uint64_t>(static_cast<uint64_t>(capacity_));
   size_t used = 0;
-  for (const Record& record : records) {
-    chunk[used++] = field(record);
+  for (int64_t slot = 0; slot < capacity_; ++slot) {
+    chunk[used++] = field(record(slot));
     if (used == kChunk) {
       out.bytes(chunk, sizeof chunk);
       used = 0;
     }
   }
   if (used > 0) out.bytes(chunk, used * sizeof(T));
-}
-}  // namespace
-
-TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs)
-    : capacity_(capacity), frame_bytes_(frame_bytes), num_envs_(num_envs), num_frames_(capacity + num_envs) {
-  if (capacity <= 0) throw std::invalid_argument("capacity must be positive");
-  if (frame_bytes <= 0) throw std::invalid_argument("observations must have at least one byte");
-  if (num_envs <= 0 || num_envs > capacity) throw std::invalid_argument("num_envs must be in [1, capacity]");
-  if (capacity > kMaxCapacity) throw std::invalid_argument("capacity must be at most 2^29");
-  frames_.reset(new uint8_t[static_cast<size_t>(num_frames_ * frame_bytes_)]);
-  advise_huge_pages(frames_.get(), static_cast<size_t>(num_frames_ * frame_bytes_));
-  assign_huge(slots_, static_cast<size_t>(capacity), Slot{});
 }
 
 uint64_t TransitionRing::id_of_slot(int64_t slot) const {
@@ -63,95 +86,95 @@ const uint8_t* TransitionRing::frame_ptr(int64_t frame_ref) const {
   return pool_.data() + (frame_ref - num_frames_) * frame_bytes_;
 }
 
-const uint8_t* TransitionRing::obs_frame(uint64_t id) const {
-  return frame_ptr(static_cast<int64_t>(id % static_cast<uint64_t>(num_frames_)));
-}
-
-const uint8_t* TransitionRing::next_obs_frame(uint64_t id) const {
-  return frame_ptr(slots_[static_cast<size_t>(slot_of(id))].next_frame);
-}
-
 uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int64_t action, float reward,
-                                bool terminated, bool truncated, bool* obs_shared) {
+                                bool terminated, bool truncated) {
   const uint64_t id = total_;
   const bool evicts = full();
   // The new id's slot and frame follow the oldest's (no divisions): when full it takes the
   // evicted oldest slot; otherwise oldest_id() is 0 and the slot is id itself.
   const int64_t slot = evicts ? static_cast<int64_t>(oldest_slot_) : static_cast<int64_t>(id);
-  const size_t bytes = static_cast<size_t>(frame_bytes_);
-  const uint64_t envs = static_cast<uint64_t>(num_envs_);
-
-  if (evicts) {  // evict the oldest transition, which lives in this slot
-    const int64_t old_next = slots_[static_cast<size_t>(slot)].next_frame;
-    if (old_next >= num_frames_) {
-      free_pool_frames_.push_back(old_next - num_frames_);
-      --pooled_in_use_;
-    }
-  }
   const int64_t size_after = evicts ? size_ : size_ + 1;
-
-  // Frame of this obs: holds the provisional next_obs of transition id - num_envs, which
-  // stays live after this append iff size_after > num_envs.
-  const int64_t obs_frame = wrap(oldest_frame_ + static_cast<uint64_t>(size_), num_frames_);
-  bool shared = false;
-  if (id >= envs && size_after > num_envs_) {
-    const int64_t previous_slot = wrap(static_cast<uint64_t>(slot + capacity_) - envs, capacity_);
-    if (std::memcmp(ring_frame(obs_frame), obs, bytes) == 0) {
-      shared = true;
-    } else {
-      const int64_t pool_frame = take_pool_frame();
-      std::memcpy(pool_.data() + pool_frame * frame_bytes_, ring_frame(obs_frame), bytes);
-      slots_[static_cast<size_t>(previous_slot)].next_frame = static_cast<int32_t>(num_frames_ + pool_frame);
-    }
+  if (inline_frames()) {
+    std::memcpy(inline_obs(slot), obs, static_cast<size_t>(frame_bytes_));
+    std::memcpy(inline_next_obs(slot), next_obs, static_cast<size_t>(frame_bytes_));
+  } else {
+    append_frames(slot, obs, next_obs, size_after);
   }
-  if (!shared) std::memcpy(ring_frame(obs_frame), obs, bytes);
-
-  // Frame for next_obs: it held the obs of the transition just evicted (or nothing yet).
-  const int64_t next_frame = provisional_frame(obs_frame);
-  std::memcpy(ring_frame(next_frame), next_obs, bytes);
-  Slot& record = slots_[static_cast<size_t>(slot)];
-  record.next_frame = static_cast<int32_t>(next_frame);
-  record.action = action;
-  record.reward = reward;
-  record.terminated = terminated ? 1 : 0;
-  record.truncated = truncated ? 1 : 0;
+  Slot& written = record(slot);
+  written.action = action;
+  written.reward = reward;
+  written.terminated = terminated ? 1 : 0;
+  written.truncated = truncated ? 1 : 0;
   ++total_;
   size_ = size_after;
   if (evicts) {
     oldest_slot_ = static_cast<uint64_t>(wrap(oldest_slot_ + 1, capacity_));
     oldest_frame_ = static_cast<uint64_t>(wrap(oldest_frame_ + 1, num_frames_));
   }
-  if (obs_shared) *obs_shared = shared;
   return id;
+}
+
+void TransitionRing::append_frames(int64_t slot, const uint8_t* obs, const uint8_t* next_obs, int64_t size_after) {
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  const uint64_t envs = static_cast<uint64_t>(num_envs_);
+  if (full()) {  // evict the oldest transition, which lives in this slot
+    const int64_t old_next = record(slot).next_frame;
+    if (old_next >= num_frames_) {
+      free_pool_frames_.push_back(old_next - num_frames_);
+      --pooled_in_use_;
+    }
+  }
+  // Frame of this obs: holds the provisional next_obs of transition total_ - num_envs, which
+  // stays live after this append iff size_after > num_envs.
+  const int64_t obs_frame = wrap(oldest_frame_ + static_cast<uint64_t>(size_), num_frames_);
+  bool shared = false;
+  if (total_ >= envs && size_after > num_envs_) {
+    const int64_t previous_slot = wrap(static_cast<uint64_t>(slot + capacity_) - envs, capacity_);
+    if (std::memcmp(ring_frame(obs_frame), obs, bytes) == 0) {
+      shared = true;
+    } else {
+      const int64_t pool_frame = take_pool_frame();
+      std::memcpy(pool_.data() + pool_frame * frame_bytes_, ring_frame(obs_frame), bytes);
+      record(previous_slot).next_frame = static_cast<int32_t>(num_frames_ + pool_frame);
+    }
+  }
+  if (!shared) std::memcpy(ring_frame(obs_frame), obs, bytes);
+  // Frame for next_obs: it held the obs of the transition just evicted (or nothing yet).
+  const int64_t next_frame = provisional_frame(obs_frame);
+  std::memcpy(ring_frame(next_frame), next_obs, bytes);
+  record(slot).next_frame = static_cast<int32_t>(next_frame);
 }
 
 void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
                             float* rewards, bool* terminated, bool* truncated) const {
+  if (inline_frames()) {
+    gather_inline(ids, count, obs, next_obs, actions, rewards, terminated, truncated);
+    return;
+  }
   const size_t bytes = static_cast<size_t>(frame_bytes_);
   // Random ids miss the cache: in chunks, first request every line a chunk needs (slot
   // records, obs frames, and the provisional next_obs frames (id + num_envs) % F that hold
   // next_obs unless an episode ended), then copy, so the misses overlap. Only a next_obs the
-  // record moved to the pool waits for its record. The chunk's lines (16 x 2 frames) stay
-  // within L1/L2. Each id's slot and frames are computed once, without a division.
-  constexpr int64_t kChunk = 16;
-  const Slot* record[kChunk];
-  const uint8_t* obs_at[kChunk];
-  int64_t provisional[kChunk];
-  const uint8_t* next_at[kChunk];
-  for (int64_t start = 0; start < count; start += kChunk) {
-    const int64_t n = std::min(count - start, kChunk);
+  // record moved to the pool waits for its record. Each id's slot and frames are computed
+  // once, without a division.
+  const Slot* at[kGatherChunk];
+  const uint8_t* obs_at[kGatherChunk];
+  int64_t provisional[kGatherChunk];
+  const uint8_t* next_at[kGatherChunk];
+  for (int64_t start = 0; start < count; start += kGatherChunk) {
+    const int64_t n = std::min(count - start, kGatherChunk);
     for (int64_t i = 0; i < n; ++i) {
       const uint64_t id = ids[start + i];
       const int64_t frame = live_frame(id);
-      record[i] = &slots_[static_cast<size_t>(live_slot(id))];
+      at[i] = &record(live_slot(id));
       obs_at[i] = frame_ptr(frame);
       provisional[i] = provisional_frame(frame);
-      prefetch(record[i]);
+      prefetch(at[i]);
       if (obs) prefetch_range(obs_at[i], bytes);
       if (next_obs) prefetch_range(frame_ptr(provisional[i]), bytes);
     }
     for (int64_t i = 0; i < n; ++i) {
-      const int64_t next_frame = record[i]->next_frame;
+      const int64_t next_frame = at[i]->next_frame;
       next_at[i] = frame_ptr(next_frame);
       if (next_obs && next_frame != provisional[i]) prefetch_range(next_at[i], bytes);
     }
@@ -159,63 +182,128 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
       const size_t row = static_cast<size_t>(start + i);
       if (obs) std::memcpy(obs + row * bytes, obs_at[i], bytes);
       if (next_obs) std::memcpy(next_obs + row * bytes, next_at[i], bytes);
-      if (actions) actions[row] = record[i]->action;
-      if (rewards) rewards[row] = record[i]->reward;
-      if (terminated) terminated[row] = record[i]->terminated != 0;
-      if (truncated) truncated[row] = record[i]->truncated != 0;
+      if (actions) actions[row] = at[i]->action;
+      if (rewards) rewards[row] = at[i]->reward;
+      if (terminated) terminated[row] = at[i]->terminated != 0;
+      if (truncated) truncated[row] = at[i]->truncated != 0;
+    }
+  }
+}
+
+void TransitionRing::gather_inline(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs,
+                                   int64_t* actions, float* rewards, bool* terminated, bool* truncated) const {
+  // One line per transition: request a chunk's lines, then copy.
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  const InlineRecord* at[kGatherChunk];
+  for (int64_t start = 0; start < count; start += kGatherChunk) {
+    const int64_t n = std::min(count - start, kGatherChunk);
+    for (int64_t i = 0; i < n; ++i) {
+      at[i] = &reinterpret_cast<const InlineRecord&>(record(live_slot(ids[start + i])));
+      prefetch(at[i]);
+    }
+    for (int64_t i = 0; i < n; ++i) {
+      const size_t row = static_cast<size_t>(start + i);
+      if (obs) std::memcpy(obs + row * bytes, at[i]->obs, bytes);
+      if (next_obs) std::memcpy(next_obs + row * bytes, at[i]->next_obs, bytes);
+      if (actions) actions[row] = at[i]->record.action;
+      if (rewards) rewards[row] = at[i]->record.reward;
+      if (terminated) terminated[row] = at[i]->record.terminated != 0;
+      if (truncated) truncated[row] = at[i]->record.truncated != 0;
     }
   }
 }
 
 void TransitionRing::prefetch_slot(int64_t slot) const {
+  prefetch(&record(slot));
+  if (inline_frames()) return;
   const int64_t frame = live_frame(id_of_slot(slot));
-  prefetch(&slots_[static_cast<size_t>(slot)]);
   prefetch(frame_ptr(frame));
   prefetch(frame_ptr(provisional_frame(frame)));
 }
 
 void TransitionRing::save_replays(Writer& out) const {
-  write_column<int64_t>(out, slots_, [](const Slot& r) { return r.replays; });
+  write_column<int64_t>(out, [](const Slot& r) { return r.replays; });
 }
 
 void TransitionRing::load_replays(Reader& in) {
   const auto replays = in.vector<int64_t>();
-  if (replays.size() != slots_.size()) Reader::fail("replay counters do not match the capacity");
-  for (size_t i = 0; i < slots_.size(); ++i) {
-    if (replays[i] < 0 || replays[i] > int64_t{UINT32_MAX}) Reader::fail("a replay counter is out of range");
-    slots_[i].replays = static_cast<uint32_t>(replays[i]);
+  if (replays.size() != static_cast<size_t>(capacity_)) Reader::fail("replay counters do not match the capacity");
+  for (int64_t slot = 0; slot < capacity_; ++slot) {
+    const int64_t value = replays[static_cast<size_t>(slot)];
+    if (value < 0 || value > int64_t{UINT32_MAX}) Reader::fail("a replay counter is out of range");
+    record(slot).replays = static_cast<uint32_t>(value);
   }
 }
 
 void TransitionRing::save_priorities(Writer& out) const {
-  write_column<double>(out, slots_, [](const Slot& r) { return r.priority; });
+  write_column<double>(out, [](const Slot& r) { return r.priority; });
 }
 
 void TransitionRing::load_priorities(Reader& in) {
   const auto priorities = in.vector<double>();
-  if (priorities.size() != slots_.size()) Reader::fail("priorities do not match the capacity");
-  for (size_t i = 0; i < slots_.size(); ++i) slots_[i].priority = priorities[i];
+  if (priorities.size() != static_cast<size_t>(capacity_)) Reader::fail("priorities do not match the capacity");
+  for (int64_t slot = 0; slot < capacity_; ++slot) record(slot).priority = priorities[static_cast<size_t>(slot)];
+}
+
+void TransitionRing::frames_of_inline(std::vector<int64_t>& next_frame, std::vector<uint8_t>& pool) const {
+  // A frame ring shares the provisional frame of a live transition's next_obs with its
+  // stream's successor (id + num_envs) when the successor's obs equals it, and otherwise has
+  // moved that next_obs to the pool; a transition whose successor is not added yet keeps the
+  // provisional frame.
+  const size_t bytes = static_cast<size_t>(frame_bytes_);
+  const uint64_t envs = static_cast<uint64_t>(num_envs_);
+  next_frame.assign(static_cast<size_t>(capacity_), 0);
+  pool.clear();
+  for (uint64_t id = oldest_id(); id < total_; ++id) {
+    const int64_t slot = slot_of(id);
+    const uint64_t successor = id + envs;
+    if (successor < total_ && std::memcmp(inline_obs(slot_of(successor)), inline_next_obs(slot), bytes) != 0) {
+      next_frame[static_cast<size_t>(slot)] = num_frames_ + static_cast<int64_t>(pool.size() / bytes);
+      pool.insert(pool.end(), inline_next_obs(slot), inline_next_obs(slot) + bytes);
+    } else {
+      next_frame[static_cast<size_t>(slot)] = provisional_frame(static_cast<int64_t>(id % num_frames_));
+    }
+  }
 }
 
 void TransitionRing::save(Writer& out) const {
   out.value(size_);
   out.value(total_);
   // The columns in the format of Writer::vector, through a bounded buffer.
-  write_column<int64_t>(out, slots_, [](const Slot& r) { return r.next_frame; });
-  write_column<int64_t>(out, slots_, [](const Slot& r) { return r.action; });
-  write_column<float>(out, slots_, [](const Slot& r) { return r.reward; });
-  write_column<uint8_t>(out, slots_, [](const Slot& r) { return r.terminated; });
-  write_column<uint8_t>(out, slots_, [](const Slot& r) { return r.truncated; });
-  out.vector(pool_);
-  out.vector(free_pool_frames_);
-  out.value(pooled_in_use_);
+  std::vector<int64_t> inline_next_frame;
+  std::vector<uint8_t> inline_pool;
+  if (inline_frames()) {
+    frames_of_inline(inline_next_frame, inline_pool);
+    out.vector(inline_next_frame);
+  } else {
+    write_column<int64_t>(out, [](const Slot& r) { return r.next_frame; });
+  }
+  write_column<int64_t>(out, [](const Slot& r) { return r.action; });
+  write_column<float>(out, [](const Slot& r) { return r.reward; });
+  write_column<uint8_t>(out, [](const Slot& r) { return r.terminated; });
+  write_column<uint8_t>(out, [](const Slot& r) { return r.truncated; });
+  if (inline_frames()) {
+    out.vector(inline_pool);
+    out.vector(std::vector<int64_t>{});  // no free pool frames
+    out.value(static_cast<int64_t>(inline_pool.size()) / frame_bytes_);
+  } else {
+    out.vector(pool_);
+    out.vector(free_pool_frames_);
+    out.value(pooled_in_use_);
+  }
   const size_t bytes = static_cast<size_t>(frame_bytes_);
   const uint64_t envs = static_cast<uint64_t>(num_envs_);
-  for (uint64_t id = oldest_id(); id < total_; ++id) out.bytes(obs_frame(id), bytes);
+  for (uint64_t id = oldest_id(); id < total_; ++id) {
+    out.bytes(inline_frames() ? inline_obs(slot_of(id)) : frame_ptr(static_cast<int64_t>(id % num_frames_)), bytes);
+  }
   // Provisional next_obs frames of the newest transitions (no later obs shares them yet).
   for (uint64_t id = std::max(oldest_id(), total_ >= envs ? total_ - envs : 0); id < total_; ++id) {
-    const int64_t frame = slots_[static_cast<size_t>(slot_of(id))].next_frame;
-    if (frame < num_frames_) out.bytes(frame_ptr(frame), bytes);
+    const int64_t slot = slot_of(id);
+    if (inline_frames()) {
+      out.bytes(inline_next_obs(slot), bytes);
+    } else if (record(slot).next_frame < num_frames_) {
+      out.bytes(frame_ptr(record(slot).next_frame), bytes);
+    }
   }
 }
 
@@ -246,28 +334,46 @@ void TransitionRing::load(Reader& in) {
   total_ = total;
   oldest_slot_ = oldest_id() % static_cast<uint64_t>(capacity_);
   oldest_frame_ = oldest_id() % static_cast<uint64_t>(num_frames_);
-  for (size_t i = 0; i < cap; ++i) {
-    Slot& record = slots_[i];
-    record.next_frame = static_cast<int32_t>(next_frame[i]);
-    record.action = actions[i];
-    record.reward = rewards[i];
-    record.terminated = terminated[i];
-    record.truncated = truncated[i];
+  for (int64_t slot = 0; slot < capacity_; ++slot) {
+    const size_t i = static_cast<size_t>(slot);
+    Slot& loaded = record(slot);
+    loaded.next_frame = static_cast<int32_t>(next_frame[i]);
+    loaded.action = actions[i];
+    loaded.reward = rewards[i];
+    loaded.terminated = terminated[i];
+    loaded.truncated = truncated[i];
   }
-  pool_ = std::move(pool);
-  free_pool_frames_ = std::move(free_pool_frames);
-  pooled_in_use_ = pooled_in_use;
+  // The ring frames the checkpoint holds: into the frame ring, or, with inline frames, into a
+  // temporary one that the records then copy their obs and next_obs from.
   const size_t bytes = static_cast<size_t>(frame_bytes_);
+  std::vector<uint8_t> staged(inline_frames() ? static_cast<size_t>(num_frames_) * bytes : 0);
+  auto frame_at = [&](int64_t frame) {
+    return inline_frames() ? staged.data() + static_cast<size_t>(frame) * bytes : ring_frame(frame);
+  };
   const uint64_t frames = static_cast<uint64_t>(num_frames_);
   const uint64_t envs = static_cast<uint64_t>(num_envs_);
-  for (uint64_t id = oldest_id(); id < total_; ++id) in.bytes(ring_frame(static_cast<int64_t>(id % frames)), bytes);
+  for (uint64_t id = oldest_id(); id < total_; ++id) in.bytes(frame_at(static_cast<int64_t>(id % frames)), bytes);
   for (uint64_t id = std::max(oldest_id(), total_ >= envs ? total_ - envs : 0); id < total_; ++id) {
-    const int64_t frame = slots_[static_cast<size_t>(slot_of(id))].next_frame;
-    if (frame < num_frames_) in.bytes(ring_frame(frame), bytes);
+    const int64_t frame = next_frame[static_cast<size_t>(slot_of(id))];
+    if (frame < num_frames_) in.bytes(frame_at(frame), bytes);
+  }
+  if (!inline_frames()) {
+    pool_ = std::move(pool);
+    free_pool_frames_ = std::move(free_pool_frames);
+    pooled_in_use_ = pooled_in_use;
+    return;
+  }
+  for (uint64_t id = oldest_id(); id < total_; ++id) {
+    const int64_t slot = slot_of(id);
+    const int64_t next = next_frame[static_cast<size_t>(slot)];
+    std::memcpy(inline_obs(slot), frame_at(static_cast<int64_t>(id % frames)), bytes);
+    std::memcpy(inline_next_obs(slot), next < num_frames_ ? frame_at(next) : pool.data() + (next - num_frames_) * frame_bytes_,
+                bytes);
   }
 }
 
 int64_t TransitionRing::observation_bytes() const {
+  if (inline_frames()) return capacity_ * 2 * kInlineFrameBytes;
   return num_frames_ * frame_bytes_ + static_cast<int64_t>(pool_.capacity());
 }
 

@@ -14,6 +14,13 @@
 // always belongs to the transition being evicted.
 // Invariant: every live transition's obs and next_obs read back exactly as given; storage is
 // about one frame per transition plus one pooled frame per live episode end.
+//
+// Inline frames: observations of at most kInlineFrameBytes (classic-control vectors, the
+// index-only benchmarks) are not put in frames at all. Their obs and next_obs sit in the second
+// half of the transition's own 64-byte record line, so a sampled transition is one random
+// line instead of a record line plus one or two frame lines. That stores such an observation
+// twice (64 bytes a transition instead of 48) and needs no pool. Checkpoints are written in
+// the frame layout either way, so they do not depend on it.
 // append and gather of one transition: O(frame bytes).
 #include <cstdint>
 #include <limits>
@@ -28,6 +35,8 @@ class TransitionRing {
  public:
   // Frame references (ring frames, then pool frames: < 2 capacity + num_envs) fit int32.
   static constexpr int64_t kMaxCapacity = int64_t{1} << 29;
+  // Observations up to this size are kept inline, in their record's line (above).
+  static constexpr int64_t kInlineFrameBytes = 16;
 
   TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs);
 
@@ -35,6 +44,7 @@ class TransitionRing {
   int64_t size() const { return size_; }
   int64_t frame_bytes() const { return frame_bytes_; }
   int64_t num_envs() const { return num_envs_; }
+  bool inline_frames() const { return record_stride_ == sizeof(InlineRecord); }
   bool full() const { return size_ == capacity_; }
   uint64_t total_added() const { return total_; }
   uint64_t oldest_id() const { return total_ - static_cast<uint64_t>(size_); }
@@ -48,9 +58,9 @@ class TransitionRing {
   // The live id held in `slot` (requires slot < size()).
   uint64_t id_of_slot(int64_t slot) const;
 
-  // Appends one transition; returns its id and whether obs shared the previous frame.
+  // Appends one transition and returns its id.
   uint64_t append(const uint8_t* obs, const uint8_t* next_obs, int64_t action, float reward, bool terminated,
-                  bool truncated, bool* obs_shared = nullptr);
+                  bool truncated);
 
   // Copies the given live transitions into c-contiguous outputs (any pointer may be null).
   // O(count * frame bytes); the cache misses of a chunk of ids are overlapped by prefetching.
@@ -61,28 +71,27 @@ class TransitionRing {
   // and the first line of its obs and provisional next_obs frames (a draw's hook calls this
   // while the batch's other draws are still reading; the gather requests the rest). Requesting
   // whole 400-byte frames here filled the line-fill buffers during USR's draws and made the
-  // reference sample 7 % slower. A hint only.
+  // reference sample 7 % slower. With inline frames the record's line is all there is. A hint
+  // only.
   void prefetch_slot(int64_t slot) const;
 
-  const uint8_t* obs_frame(uint64_t id) const;
-  const uint8_t* next_obs_frame(uint64_t id) const;
-  int64_t action(int64_t slot) const { return slots_[static_cast<size_t>(slot)].action; }
-  float reward(int64_t slot) const { return slots_[static_cast<size_t>(slot)].reward; }
-  bool terminated(int64_t slot) const { return slots_[static_cast<size_t>(slot)].terminated != 0; }
-  bool truncated(int64_t slot) const { return slots_[static_cast<size_t>(slot)].truncated != 0; }
+  int64_t action(int64_t slot) const { return record(slot).action; }
+  float reward(int64_t slot) const { return record(slot).reward; }
+  bool terminated(int64_t slot) const { return record(slot).terminated != 0; }
+  bool truncated(int64_t slot) const { return record(slot).truncated != 0; }
   // The slot's transition replay counter (kept in its record: sampling touches one line).
   // append() does not reset it; the owner does when it indexes the new transition. It stops
   // at 2^32 - 1 replays rather than wrapping.
-  int64_t replays(int64_t slot) const { return slots_[static_cast<size_t>(slot)].replays; }
+  int64_t replays(int64_t slot) const { return record(slot).replays; }
   void count_replay(int64_t slot) {
-    uint32_t& replays = slots_[static_cast<size_t>(slot)].replays;
+    uint32_t& replays = record(slot).replays;
     replays += replays != UINT32_MAX ? 1 : 0;
   }
-  void reset_replays(int64_t slot) { slots_[static_cast<size_t>(slot)].replays = 0; }
+  void reset_replays(int64_t slot) { record(slot).replays = 0; }
   // PER's raw priority of the slot, in its record (update_priorities after a sample finds the
   // line cached).
-  double& priority(int64_t slot) { return slots_[static_cast<size_t>(slot)].priority; }
-  double priority(int64_t slot) const { return slots_[static_cast<size_t>(slot)].priority; }
+  double& priority(int64_t slot) { return record(slot).priority; }
+  double priority(int64_t slot) const { return record(slot).priority; }
   // The counters (priorities) of every slot, in Writer::vector's format of a
   // std::vector<int64_t> (std::vector<double>).
   void save_replays(Writer& out) const;
@@ -90,16 +99,66 @@ class TransitionRing {
   void save_priorities(Writer& out) const;
   void load_priorities(Reader& in);
 
-  // Live transitions and the frames they use; unused frames are not written. O(live bytes).
+  // Live transitions and the frames they use, in the frame layout whichever layout this ring
+  // has; unused frames are not written. O(live bytes).
   void save(Writer& out) const;
   void load(Reader& in);  // requires the same capacity, frame size and num_envs
 
-  // Frames in the overflow pool that live transitions use (episode ends, resets).
+  // Frames in the overflow pool that live transitions use (episode ends, resets); 0 with
+  // inline frames.
   int64_t pooled_frames() const { return pooled_in_use_; }
-  // Bytes reserved for observations: the frame ring plus the pool's high-water mark.
+  // Bytes reserved for observations: the frame ring plus the pool's high-water mark, or the
+  // records' inline halves.
   int64_t observation_bytes() const;
 
  private:
+  // Everything a slot holds besides its frames, in one aligned record, so that gathering a
+  // random transition reads one cache line for it instead of one per column. (Checkpoints
+  // still store the columns one after another.)
+  struct alignas(32) Slot {
+    int64_t action = 0;
+    double priority = 0.0;   // PER's raw p, kept here by the owner (unused by other samplers)
+    int32_t next_frame = 0;  // where next_obs lives (< F: ring frame; >= F: F + pool frame); unused inline
+    uint32_t replays = 0;    // times sampled (the buffer's transition replay count), saturating
+    float reward = 0.0f;
+    uint8_t terminated = 0;
+    uint8_t truncated = 0;
+  };
+  static_assert(sizeof(Slot) == 32, "one slot record is half a cache line");
+  // A record with its transition's obs and next_obs: one line (inline frames).
+  struct alignas(64) InlineRecord {
+    Slot record;
+    uint8_t obs[kInlineFrameBytes];
+    uint8_t next_obs[kInlineFrameBytes];
+  };
+  static_assert(sizeof(InlineRecord) == 64, "an inline record is one cache line");
+  struct AlignedDelete {
+    void operator()(uint8_t* p) const;
+  };
+
+  Slot& record(int64_t slot) { return *reinterpret_cast<Slot*>(records_.get() + slot * record_stride_); }
+  const Slot& record(int64_t slot) const {
+    return *reinterpret_cast<const Slot*>(records_.get() + slot * record_stride_);
+  }
+  // The inline obs and next_obs of a slot (inline frames only).
+  uint8_t* inline_obs(int64_t slot) { return reinterpret_cast<InlineRecord&>(record(slot)).obs; }
+  uint8_t* inline_next_obs(int64_t slot) { return reinterpret_cast<InlineRecord&>(record(slot)).next_obs; }
+  const uint8_t* inline_obs(int64_t slot) const {
+    return reinterpret_cast<const InlineRecord&>(record(slot)).obs;
+  }
+  const uint8_t* inline_next_obs(int64_t slot) const {
+    return reinterpret_cast<const InlineRecord&>(record(slot)).next_obs;
+  }
+  void append_frames(int64_t slot, const uint8_t* obs, const uint8_t* next_obs, int64_t size_after);
+  void append_inline(int64_t slot, const uint8_t* obs, const uint8_t* next_obs, int64_t size_after);
+  void gather_inline(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
+                     float* rewards, bool* terminated, bool* truncated) const;
+  // The frame layout's next_frame column and pool for the inline records (what a frame ring
+  // given the same transitions would hold, its pool compacted): save() writes these.
+  void frames_of_inline(std::vector<int64_t>& next_frame, std::vector<uint8_t>& pool) const;
+  template <typename T, typename Field>
+  void write_column(Writer& out, Field field) const;
+
   uint8_t* ring_frame(int64_t frame) { return frames_.get() + frame * frame_bytes_; }
   const uint8_t* frame_ptr(int64_t frame_ref) const;
   // x mod m for 0 <= x < 2m: a compare instead of a division.
@@ -123,26 +182,16 @@ class TransitionRing {
   uint64_t oldest_slot_ = 0;   // oldest_id() % capacity
   uint64_t oldest_frame_ = 0;  // oldest_id() % F
 
-  // Left uninitialised so untouched pages cost no resident memory.
+  // Left uninitialised so untouched pages cost no resident memory. Empty with inline frames.
   std::unique_ptr<uint8_t[]> frames_;
   std::vector<uint8_t> pool_;
   std::vector<int64_t> free_pool_frames_;
   int64_t pooled_in_use_ = 0;
 
-  // Everything a slot holds besides its frames, in one aligned record, so that gathering a
-  // random transition reads one cache line for it instead of one per column. (Checkpoints
-  // still store the columns one after another.)
-  struct alignas(32) Slot {
-    int64_t action = 0;
-    double priority = 0.0;   // PER's raw p, kept here by the owner (unused by other samplers)
-    int32_t next_frame = 0;  // where next_obs lives (< F: ring frame; >= F: F + pool frame)
-    uint32_t replays = 0;    // times sampled (the buffer's transition replay count), saturating
-    float reward = 0.0f;
-    uint8_t terminated = 0;
-    uint8_t truncated = 0;
-  };
-  static_assert(sizeof(Slot) == 32, "one slot record is half a cache line");
-  std::vector<Slot> slots_;
+  // capacity records of record_stride_ bytes (sizeof(Slot), or sizeof(InlineRecord) with
+  // inline frames), 64-byte aligned.
+  int64_t record_stride_;
+  std::unique_ptr<uint8_t[], AlignedDelete> records_;
 };
 
 }  // namespace replaycore
