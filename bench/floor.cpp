@@ -1,7 +1,8 @@
 // Memory floor for sampling: (1) streaming read bandwidth; (2) the best random gather of
 // 2 x 32 frames of 400 bytes from a 40 MB ring (all 64 frames prefetched, then copied);
-// (3) the random line reads of an index-only sample at capacity 1e5 and 1e7, (4) those of an
-// index-only PER sample, and (5) the cost of random lines as their region grows.
+// (3) the random line reads of an index-only sample at capacity 1e5 and 1e7 (inline records,
+// and the frame layout before them), (4) those of an index-only PER sample, and (5) the cost
+// of random lines as their region grows.
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -91,32 +92,36 @@ int main() {
     sort(t.begin(), t.end());
     return t[reps / 2];
   };
-  // (3) The memory part of an index-only sample (16-byte frames) at capacity 1e5 and 1e7: 32
-  // slot records (32 B) and 32 frames (16 B) at random, regions of capacity x 48 bytes: UER's
-  // one round of 64 independent lines; USR's two dependent rounds (32 bucket members, 4 bytes
-  // a slot, then the records and frames they name); and USR's 96 lines as one round, which
-  // no implementation beats (it ignores that the members name the records).
+  // (3) The memory part of an index-only sample (16-byte observations) at capacity 1e5 and
+  // 1e7. The ring keeps observations of at most 16 bytes inline: a transition is one random
+  // 64-byte record line (capacity x 64 bytes). UER: one round of those 32 lines. USR: two
+  // dependent rounds (32 bucket members, 4 bytes a slot, then the records they name), and its
+  // 64 lines as one round, which no implementation beats (it ignores that the members name the
+  // records). For comparison, the frame layout before it: 32 records (32 B) and 32 frames
+  // (16 B) in separate regions, 64 lines a sample.
   for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
-    const Round data = {{0, capacity * 32, 32}, {capacity * 32, capacity * 16, 32}};
-    const Region members = {capacity * 48, capacity * 4, 32};
-    printf("index-only sample memory, capacity %zu: UER's round of 64 lines %.2f us, USR's two rounds %.2f us, "
-           "USR's lines in one round %.2f us (medians)\n",
-           capacity, rounds_time({data}), rounds_time({{members}, data}),
-           rounds_time({{members, data[0], data[1]}}));
+    const Round records = {{0, capacity * 64, 32}};
+    const Region members = {capacity * 64, capacity * 4, 32};
+    const Round framed = {{0, capacity * 32, 32}, {capacity * 32, capacity * 16, 32}};
+    printf("index-only sample memory, capacity %zu: UER's round of 32 lines %.2f us, USR's two rounds %.2f us, "
+           "USR's lines in one round %.2f us; frame layout: UER %.2f us, USR %.2f us (medians)\n",
+           capacity, rounds_time({records}), rounds_time({{members}, records}),
+           rounds_time({{members, records[0]}}), rounds_time({framed}), rounds_time({{members}, framed}));
   }
   // (4) The memory part of an index-only PER sample: three dependent rounds, as the sum tree
   // descends (sum_tree.hpp): 32 random lines in its level-1 array (capacity / 16 doubles),
-  // then 32 in its float32 leaf array (4 bytes a leaf), then the 64 record and frame lines of
-  // the drawn slots. At 1e7 also the all-double 8-ary tree it replaced (capacity / 8 doubles,
-  // 8 bytes a leaf), and the same rounds without the level-1 one (what no layout reaches).
+  // then 32 in its float32 leaf array (4 bytes a leaf), then the 32 record lines of the drawn
+  // slots. At 1e7 also the frame layout's last round (64 record and frame lines), and the
+  // rounds without the level-1 one (what no layout reaches).
   for (const size_t capacity : {size_t(100000), size_t(10000000)}) {
-    const Round data = {{capacity * 8, capacity * 48, 64}};
+    const Round level1 = {{0, capacity / 2, 32}}, leaves = {{capacity, capacity * 4, 32}};
+    const Round records = {{capacity * 8, capacity * 64, 32}};
     printf("index-only PER sample memory, capacity %zu, three dependent rounds: median %.2f us\n", capacity,
-           rounds_time({{{0, capacity / 2, 32}}, {{capacity, capacity * 4, 32}}, data}));
+           rounds_time({level1, leaves, records}));
     if (capacity < 10000000) continue;
-    printf("  the all-double 8-ary tree's rounds: median %.2f us\n",
-           rounds_time({{{0, capacity, 32}}, {{capacity, capacity * 8, 32}}, {{capacity * 9, capacity * 48, 64}}}));
-    printf("  without the level-1 round: median %.2f us\n", rounds_time({{{capacity, capacity * 4, 32}}, data}));
+    printf("  with the frame layout's records and frames: median %.2f us\n",
+           rounds_time({level1, leaves, {{capacity * 8, capacity * 48, 64}}}));
+    printf("  without the level-1 round: median %.2f us\n", rounds_time({leaves, records}));
   }
   // (5) One round of 64 random lines as its region grows: where the cache ends for a random
   // access pattern on this machine.
