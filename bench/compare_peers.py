@@ -10,8 +10,11 @@ per-call time of several short blocks of calls; a ratio is computed inside each 
 that round's times, and the table reports the median ratio over rounds and its spread
 (min-max). Absolute times drift on a shared machine; the ratios are what the targets bound.
 
---scaling  the index-only cases (16-byte observations): sample time at capacity 10^7 / 10^5
-           (--scaling-calls 4000 --blocks 5: each buffer's steady state; see docs/performance.md).
+--scaling  the index-only cases (16-byte observations): sample time at capacity 10^7 / 10^5, each
+           buffer in its steady state: blocks of 4,000 calls after a 4,000-call warm-up. After
+           the other buffers' blocks a 10^7 buffer needs about 2,000 calls to warm up
+           (bench/warmup.py); --scaling-calls 200 --scaling-blocks 10 times mostly that
+           transient, as the runs before the fourth session did (docs/performance.md).
 --memory   peak RSS of a full 1,000,000-transition buffer (one subprocess per layout).
 --threads  a second Python thread adding while the main thread samples (GIL release check).
 """
@@ -210,14 +213,15 @@ def scaling(args):
     for _ in range(args.rounds):
         order.shuffle(cases)
         for name, run in cases:
-            times[name].append(time_case(run, args.scaling_calls or max(args.calls // args.blocks, 1), args.blocks))
+            times[name].append(time_case(run, args.scaling_calls, args.scaling_blocks))
     ratios = {}
     big = args.scaling_capacity
     for kind in ("uer", "per", "usr"):
         per_round = [times[f"sample.{kind}.{big}"][r] / times[f"sample.{kind}.100000"][r] for r in range(args.rounds)]
         s = summarise(per_round)
         ratios[f"scaling.sample.{kind} {big:.0e} / 1e5"] = {**s, "target": 2.0, "met": s["median"] <= 2.0}
-    return {"times_us": {k: summarise(v) for k, v in times.items()}, "ratios": ratios}
+    return {"times_us": {k: summarise(v) for k, v in times.items()}, "ratios": ratios,
+            "calls_per_block": args.scaling_calls, "blocks": args.scaling_blocks}
 
 
 # -- memory --------------------------------------------------------------------------------
@@ -368,10 +372,9 @@ def main(argv=None):
     parser.add_argument("--no-compare", action="store_true", help="skip the main comparison")
     parser.add_argument("--scaling", action="store_true")
     parser.add_argument("--scaling-capacity", type=int, default=10_000_000)
-    parser.add_argument("--scaling-calls", type=int, default=0,
-                        help="calls per timed block in --scaling (default --calls / --blocks); blocks of "
-                             "thousands measure one buffer's steady state, short ones include re-warming it "
-                             "after the other buffers' blocks")
+    parser.add_argument("--scaling-calls", type=int, default=4000,
+                        help="calls per timed block (and in the warm-up block) in --scaling")
+    parser.add_argument("--scaling-blocks", type=int, default=5, help="timed blocks per case and round in --scaling")
     parser.add_argument("--memory", action="store_true")
     parser.add_argument("--threads", action="store_true")
     parser.add_argument("--thread-seconds", type=float, default=2.0)

@@ -42,7 +42,9 @@ def main(path: str) -> None:
         if c.get("unavailable"):
             out += ["Unavailable peers: " + "; ".join(f"{k}: {v}" for k, v in c["unavailable"].items()), ""]
     if "scaling" in result:
-        out += ["Scaling, index structures alone (16-byte observations):", ""]
+        sc = result["scaling"]
+        blocks = f", blocks of {sc['calls_per_block']:,} calls" if "calls_per_block" in sc else ""
+        out += [f"Scaling, index structures alone (16-byte observations{blocks}):", ""]
         out += ratio_table(result["scaling"]["ratios"]) + [""] + times_table(result["scaling"]["times_us"]) + [""]
     if "memory" in result:
         mem = result["memory"]
