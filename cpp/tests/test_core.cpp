@@ -220,21 +220,23 @@ void test_projection_is_exact_for_integer_observations() {
   for (int i = 0; i < 5; ++i) CHECK(from_float[i] == batch[i]);
 }
 
-ReplayConfig config_for(SamplerKind sampler) {
+ReplayConfig config_for(SamplerKind sampler, int64_t obs_bytes) {
   ReplayConfig config;
   config.sampler = sampler;
   config.capacity = 50;
-  config.obs_shape = {6};
+  config.obs_shape = {obs_bytes};
   config.seed = 3;
   return config;
 }
 
 // Random episodes through every sampler, with wrap-around, sampling, priority updates and a
-// checkpoint round trip whose later samples must equal the original's.
-void test_buffer_round_trip(SamplerKind sampler) {
-  auto buffer = std::make_unique<ReplayBuffer>(config_for(sampler), std::make_shared<ExactHash>());
+// checkpoint round trip whose later samples must equal the original's. Observations of
+// obs_bytes bytes: at most 16 live inline in the ring's records, more in frames.
+void test_buffer_round_trip(SamplerKind sampler, int64_t obs_bytes) {
+  auto buffer = std::make_unique<ReplayBuffer>(config_for(sampler, obs_bytes), std::make_shared<ExactHash>());
   Rng rng(4);
-  std::vector<uint8_t> obs(6), next(6);
+  const size_t bytes_per_obs = static_cast<size_t>(obs_bytes);
+  std::vector<uint8_t> obs(bytes_per_obs), next(bytes_per_obs);
   for (int t = 0; t < 400; ++t) {
     for (auto& byte : next) byte = static_cast<uint8_t>(rng.below(4));
     const bool terminated = rng.below(10) == 0;
@@ -242,7 +244,7 @@ void test_buffer_round_trip(SamplerKind sampler) {
     const float reward = 0.0f;
     const bool truncated = false;
     buffer->add(1, obs.data(), next.data(), &action, &reward, &terminated, &truncated);
-    obs = terminated ? std::vector<uint8_t>(6, 9) : next;
+    obs = terminated ? std::vector<uint8_t>(bytes_per_obs, 9) : next;
     if (t % 7 == 0) {
       std::vector<uint64_t> ids(16);
       std::vector<float> weights(16);
@@ -266,19 +268,23 @@ void test_buffer_round_trip(SamplerKind sampler) {
   for (int round = 0; round < 5; ++round) {
     std::vector<uint64_t> a(32), b(32);
     std::vector<float> wa(32), wb(32);
-    std::vector<uint8_t> oa(32 * 6), ob(32 * 6);
+    std::vector<uint8_t> oa(32 * bytes_per_obs), ob(32 * bytes_per_obs), na(32 * bytes_per_obs),
+        nb(32 * bytes_per_obs);
     SampleOutput out_a, out_b;
     out_a.ids = a.data();
     out_a.weights = wa.data();
     out_a.obs = oa.data();
+    out_a.next_obs = na.data();
     out_b.ids = b.data();
     out_b.weights = wb.data();
     out_b.obs = ob.data();
+    out_b.next_obs = nb.data();
     buffer->sample(32, out_a);
     loaded->sample(32, out_b);
     CHECK(a == b);
     CHECK(wa == wb);
     CHECK(oa == ob);
+    CHECK(na == nb);
   }
   // Corrupting a byte is caught by the checksum.
   bytes[bytes.size() / 2] ^= 1;
@@ -303,7 +309,7 @@ int main() {
   test_projection_is_exact_for_integer_observations();
   for (SamplerKind sampler : {SamplerKind::uniform, SamplerKind::prioritized, SamplerKind::topological,
                               SamplerKind::uniform_state, SamplerKind::uniform_state_action}) {
-    test_buffer_round_trip(sampler);
+    for (const int64_t obs_bytes : {6, 24}) test_buffer_round_trip(sampler, obs_bytes);
   }
   std::puts("replaycore core tests passed");
   return 0;
