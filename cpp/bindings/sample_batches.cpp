@@ -8,7 +8,7 @@ namespace {
 // Held for the interpreter's lifetime once registered, never released.
 PyTypeObject* batch_type = nullptr;
 
-constexpr int kFields = 7;  // Batch: obs, action, reward, next_obs, terminated, weight, index
+constexpr int kFields = kBatchFields;
 
 // The seven arrays as one batch_type instance, built in C (tuple.__new__), without a
 // Python-level constructor call.
@@ -67,6 +67,7 @@ SampleBatches::SampleBatches(ObsDtype dtype, const Shape& obs_shape) : dtype_(dt
   frame_dims_.insert(frame_dims_.end(), obs_shape.begin(), obs_shape.end());
   frame_bytes_ = itemsize(dtype);
   for (const py::ssize_t dim : obs_shape) frame_bytes_ *= static_cast<size_t>(dim);
+  for (int i = 0; i < kFields; ++i) descriptors_[static_cast<size_t>(i)] = builtin_descr(field_type(i, dtype_));
 }
 
 py::object SampleBatches::make(py::ssize_t rows) const {
@@ -94,7 +95,7 @@ bool SampleBatches::reusable(PyObject* batch, py::ssize_t rows) const {
     if (Py_REFCNT(field) != 1 || !py::isinstance<py::array>(field) || has_weak_references(field)) return false;
     const auto* array = py::detail::array_proxy(field);
     if ((array->flags & kFresh) != kFresh || array->base != nullptr) return false;
-    if (array->descr != builtin_descr(field_type(i, dtype_))) return false;
+    if (array->descr != descriptors_[static_cast<size_t>(i)]) return false;
     const size_t nd = is_frame(i) ? frame_dims_.size() : 1;
     if (static_cast<size_t>(array->nd) != nd || array->dimensions[0] != rows) return false;
     for (size_t d = 1; d < nd; ++d) {

@@ -21,6 +21,8 @@
 
 namespace replaycore::bindings {
 
+constexpr int kBatchFields = 7;  // Batch: obs, action, reward, next_obs, terminated, weight, index
+
 // The type sample() returns: replaycore.batch.Batch once registered (a tuple subclass with
 // seven fields), a plain tuple before.
 void register_batch_type(const py::type& type);
@@ -41,6 +43,7 @@ class SampleBatches {
   ObsDtype dtype_;
   Shape frame_dims_;  // (rows, *obs_shape); rows is set per call
   size_t frame_bytes_;
+  std::array<PyObject*, kBatchFields> descriptors_;  // each field's numpy descriptor singleton (lives as long as numpy)
   std::array<py::object, 2> recent_;
   size_t next_ = 0;
 };
