@@ -15,6 +15,16 @@ inline void prefetch(const void* address) {
 #endif
 }
 
+// For a line that will be read once and not again soon (a random record of a ring far larger
+// than the cache): requested without a place in the outer caches (x86: prefetchnta).
+inline void prefetch_once(const void* address) {
+#if defined(__GNUC__) || defined(__clang__)
+  __builtin_prefetch(address, 0, 0);
+#else
+  (void)address;
+#endif
+}
+
 inline void prefetch_for_write(const void* address) {
 #if defined(__GNUC__) || defined(__clang__)
   __builtin_prefetch(address, 1, 3);

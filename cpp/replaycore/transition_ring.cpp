@@ -214,8 +214,15 @@ void TransitionRing::gather_inline(const uint64_t* ids, int64_t count, uint8_t* 
 }
 
 void TransitionRing::prefetch_slot(int64_t slot) const {
+  if (inline_frames()) {
+    // A record drawn at random from a large ring is read once by this sample: requested
+    // without keeping it in L2 (in steady state at 10^7, UER 1.03 -> 0.95 us, USR 1.60 -> 1.54,
+    // PER 2.87 -> 2.80; unchanged at 10^5). The same hint on frames or bucket members made
+    // the reference sample and USR at 10^5 far slower.
+    prefetch_once(&record(slot));
+    return;
+  }
   prefetch(&record(slot));
-  if (inline_frames()) return;
   const int64_t frame = live_frame(id_of_slot(slot));
   prefetch(frame_ptr(frame));
   prefetch(frame_ptr(provisional_frame(frame)));
