@@ -100,7 +100,9 @@ class TransitionRing {
   void load_priorities(Reader& in);
 
   // Live transitions and the frames they use, in the frame layout whichever layout this ring
-  // has; unused frames are not written. O(live bytes).
+  // has; unused frames are not written. O(live bytes); with inline frames save() and load()
+  // also hold the frame layout's columns (save) or frames (load) temporarily, as load()
+  // already holds the columns for both.
   void save(Writer& out) const;
   void load(Reader& in);  // requires the same capacity, frame size and num_envs
 
@@ -150,7 +152,6 @@ class TransitionRing {
     return reinterpret_cast<const InlineRecord&>(record(slot)).next_obs;
   }
   void append_frames(int64_t slot, const uint8_t* obs, const uint8_t* next_obs, int64_t size_after);
-  void append_inline(int64_t slot, const uint8_t* obs, const uint8_t* next_obs, int64_t size_after);
   void gather_inline(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
                      float* rewards, bool* terminated, bool* truncated) const;
   // The frame layout's next_frame column and pool for the inline records (what a frame ring
