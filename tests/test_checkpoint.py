@@ -2,6 +2,8 @@
 
 import os
 import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +90,20 @@ def test_frame_layout_checkpoints_of_small_observations_load(tmp_path, history):
         assert again.read_bytes() == saved.read_bytes()
     reloaded = rc.load(again)
     assert_same(continue_run(loaded), continue_run(reloaded))
+
+
+def test_a_checkpoint_loads_as_the_first_call_of_a_fresh_process(tmp_path):
+    """rc.load and pickle.loads as a new interpreter's first replaycore calls: the wrapper the
+    binding builds around a loaded core needs the GIL (numpy's API is set up lazily)."""
+    saved, pickled = tmp_path / "buffer.rpc", tmp_path / "buffer.pkl"
+    busy_buffer("usr").save(saved)
+    pickled.write_bytes(pickle.dumps(busy_buffer("per")))
+    code = ("import pickle, sys, replaycore as rc; a = rc.load(sys.argv[1]); "
+            "b = pickle.loads(open(sys.argv[2], 'rb').read()); print(len(a), len(b))")
+    run = subprocess.run([sys.executable, "-c", code, str(saved), str(pickled)], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["50", "50"]
 
 
 @pytest.mark.parametrize("name", sorted(rc.BUFFERS))

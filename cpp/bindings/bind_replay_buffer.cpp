@@ -173,10 +173,16 @@ class PyReplay {
     sink.close();
   }
 
+  // The core is read with the GIL released; the wrapper (whose SampleBatches calls numpy) is
+  // built once it is held again.
   static PyReplay load(const std::string& path) {
-    py::gil_scoped_release release;
-    FileSource source(path);
-    return PyReplay(ReplayBuffer::load(source));
+    std::unique_ptr<ReplayBuffer> core;
+    {
+      py::gil_scoped_release release;
+      FileSource source(path);
+      core = ReplayBuffer::load(source);
+    }
+    return PyReplay(std::move(core));
   }
 
   py::bytes to_bytes() const {
@@ -199,9 +205,13 @@ class PyReplay {
     char* pointer = nullptr;
     Py_ssize_t size = 0;
     if (PyBytes_AsStringAndSize(data.ptr(), &pointer, &size) != 0) throw py::error_already_set();
-    py::gil_scoped_release release;
-    MemorySource source(reinterpret_cast<const uint8_t*>(pointer), static_cast<size_t>(size));
-    return PyReplay(ReplayBuffer::load(source));
+    std::unique_ptr<ReplayBuffer> core;
+    {
+      py::gil_scoped_release release;
+      MemorySource source(reinterpret_cast<const uint8_t*>(pointer), static_cast<size_t>(size));
+      core = ReplayBuffer::load(source);
+    }
+    return PyReplay(std::move(core));
   }
 
   py::dict options() const {
