@@ -508,8 +508,9 @@ void ReplayBuffer::save_payload(Writer& out) const {
 void ReplayBuffer::load_state(Reader& in) {
   rng_.set_state(in.value<Rng::State>());
   max_priority_ = in.value<double>();
-  ring_.load_replays(in);
+  const auto replays = in.vector<int64_t>();  // saved before the ring, restored once it is loaded
   ring_.load(in);
+  ring_.restore_replays(replays);
   if (states_) {
     states_->load(in);
     state_actions_->load(in);

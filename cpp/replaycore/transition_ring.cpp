@@ -23,38 +23,35 @@ TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t nu
       frame_bytes_(frame_bytes),
       num_envs_(num_envs),
       num_frames_(capacity + num_envs),
-      record_stride_(frame_bytes <= kInlineFrameBytes ? sizeof(InlineRecord) : sizeof(Slot)) {
+      unit_bytes_(frame_bytes <= kInlineFrameBytes ? int64_t{sizeof(InlineRecord)}
+                                                   : (int64_t{sizeof(Slot)} + frame_bytes + 15) / 16 * 16) {
   if (capacity <= 0) throw std::invalid_argument("capacity must be positive");
   if (frame_bytes <= 0) throw std::invalid_argument("observations must have at least one byte");
   if (num_envs <= 0 || num_envs > capacity) throw std::invalid_argument("num_envs must be in [1, capacity]");
   if (capacity > kMaxCapacity) throw std::invalid_argument("capacity must be at most 2^29");
-  if (!inline_frames()) {
-    frames_.reset(new uint8_t[static_cast<size_t>(num_frames_ * frame_bytes_)]);
-    advise_huge_pages(frames_.get(), static_cast<size_t>(num_frames_ * frame_bytes_));
-  }
-  const size_t record_bytes = static_cast<size_t>(capacity * record_stride_);
-  records_.reset(static_cast<uint8_t*>(::operator new(record_bytes, std::align_val_t{64})));
-  advise_huge_pages(records_.get(), record_bytes);  // before the records are first written
-  for (int64_t slot = 0; slot < capacity; ++slot) {
-    uint8_t* at = records_.get() + slot * record_stride_;
-    if (inline_frames()) {
-      new (at) InlineRecord{};
-    } else {
-      new (at) Slot{};
-    }
+  const int64_t units = inline_frames() ? capacity : num_frames_;
+  const size_t bytes = static_cast<size_t>(units * unit_bytes_);
+  units_.reset(static_cast<uint8_t*>(::operator new(bytes, std::align_val_t{64})));
+  advise_huge_pages(units_.get(), bytes);  // before the units are first written
+  // The frame layout's units stay unwritten, so pages a buffer never fills cost no resident
+  // memory; a unit's record is created when a transition's obs takes its frame.
+  if (inline_frames()) {
+    for (int64_t slot = 0; slot < capacity; ++slot) new (units_.get() + slot * unit_bytes_) InlineRecord{};
   }
 }
 
-// Writes field(record) of every slot in Writer::vector's format (length, then the values),
-// through a fixed buffer: O(1) extra memory. The checkpoint hash is chunking-independent.
+// Writes field(record) of every slot in Writer::vector's format (length, then the values;
+// a slot never filled has a default record), through a fixed buffer: O(1) extra memory. The
+// checkpoint hash is chunking-independent.
 template <typename T, typename Field>
 void TransitionRing::write_column(Writer& out, Field field) const {
   constexpr size_t kChunk = 4096;
   T chunk[kChunk];
   out.value<uint64_t>(static_cast<uint64_t>(capacity_));
   size_t used = 0;
+  const Slot unfilled{};
   for (int64_t slot = 0; slot < capacity_; ++slot) {
-    chunk[used++] = field(record(slot));
+    chunk[used++] = field(slot < size_ ? record(slot) : unfilled);
     if (used == kChunk) {
       out.bytes(chunk, sizeof chunk);
       used = 0;
@@ -82,7 +79,7 @@ int64_t TransitionRing::take_pool_frame() {
 }
 
 const uint8_t* TransitionRing::frame_ptr(int64_t frame_ref) const {
-  if (frame_ref < num_frames_) return frames_.get() + frame_ref * frame_bytes_;
+  if (frame_ref < num_frames_) return units_.get() + frame_ref * unit_bytes_ + sizeof(Slot);
   return pool_.data() + (frame_ref - num_frames_) * frame_bytes_;
 }
 
@@ -94,13 +91,19 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   // evicted oldest slot; otherwise oldest_id() is 0 and the slot is id itself.
   const int64_t slot = evicts ? static_cast<int64_t>(oldest_slot_) : static_cast<int64_t>(id);
   const int64_t size_after = evicts ? size_ : size_ + 1;
+  // Frame (and, in the frame layout, unit) of this obs.
+  const int64_t obs_frame = wrap(oldest_frame_ + static_cast<uint64_t>(size_), num_frames_);
+  int64_t next_frame = 0;  // unused inline
   if (inline_frames()) {
     std::memcpy(inline_obs(slot), obs, static_cast<size_t>(frame_bytes_));
     std::memcpy(inline_next_obs(slot), next_obs, static_cast<size_t>(frame_bytes_));
   } else {
-    append_frames(slot, obs, next_obs, size_after);
+    next_frame = append_frames(slot, obs_frame, obs, next_obs, size_after);
   }
-  Slot& written = record(slot);
+  // Inline, the slot's record; otherwise a new record in the obs frame's unit (the one there
+  // belonged to transition id - F, long evicted). The owner sets the counter and priority.
+  Slot& written = inline_frames() ? record(slot) : *new (&frame_record(obs_frame)) Slot{};
+  written.next_frame = static_cast<int32_t>(next_frame);
   written.action = action;
   written.reward = reward;
   written.terminated = terminated ? 1 : 0;
@@ -114,7 +117,8 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
   return id;
 }
 
-void TransitionRing::append_frames(int64_t slot, const uint8_t* obs, const uint8_t* next_obs, int64_t size_after) {
+int64_t TransitionRing::append_frames(int64_t slot, int64_t obs_frame, const uint8_t* obs, const uint8_t* next_obs,
+                                      int64_t size_after) {
   const size_t bytes = static_cast<size_t>(frame_bytes_);
   const uint64_t envs = static_cast<uint64_t>(num_envs_);
   if (full()) {  // evict the oldest transition, which lives in this slot
@@ -124,9 +128,9 @@ void TransitionRing::append_frames(int64_t slot, const uint8_t* obs, const uint8
       --pooled_in_use_;
     }
   }
-  // Frame of this obs: holds the provisional next_obs of transition total_ - num_envs, which
-  // stays live after this append iff size_after > num_envs.
-  const int64_t obs_frame = wrap(oldest_frame_ + static_cast<uint64_t>(size_), num_frames_);
+  // obs_frame holds the provisional next_obs of transition total_ - num_envs, which stays
+  // live after this append iff size_after > num_envs. Its unit's record is free: it belonged
+  // to transition total_ - F, evicted before.
   bool shared = false;
   if (total_ >= envs && size_after > num_envs_) {
     const int64_t previous_slot = wrap(static_cast<uint64_t>(slot + capacity_) - envs, capacity_);
@@ -139,10 +143,11 @@ void TransitionRing::append_frames(int64_t slot, const uint8_t* obs, const uint8
     }
   }
   if (!shared) std::memcpy(ring_frame(obs_frame), obs, bytes);
-  // Frame for next_obs: it held the obs of the transition just evicted (or nothing yet).
+  // Frame for next_obs: it held the obs of the transition just evicted (or nothing yet); that
+  // transition's record, in the same unit, is dead.
   const int64_t next_frame = provisional_frame(obs_frame);
   std::memcpy(ring_frame(next_frame), next_obs, bytes);
-  record(slot).next_frame = static_cast<int32_t>(next_frame);
+  return next_frame;
 }
 
 void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
@@ -166,11 +171,10 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
     for (int64_t i = 0; i < n; ++i) {
       const uint64_t id = ids[start + i];
       const int64_t frame = live_frame(id);
-      at[i] = &record(live_slot(id));
+      at[i] = &frame_record(frame);
       obs_at[i] = frame_ptr(frame);
       provisional[i] = provisional_frame(frame);
-      prefetch(at[i]);
-      if (obs) prefetch_range(obs_at[i], bytes);
+      prefetch_range(at[i], obs ? sizeof(Slot) + bytes : sizeof(Slot));  // the record and its obs frame
       if (next_obs) prefetch_range(frame_ptr(provisional[i]), bytes);
     }
     for (int64_t i = 0; i < n; ++i) {
@@ -222,8 +226,8 @@ void TransitionRing::prefetch_slot(int64_t slot) const {
     prefetch_once(&record(slot));
     return;
   }
-  prefetch(&record(slot));
   const int64_t frame = live_frame(id_of_slot(slot));
+  prefetch(&frame_record(frame));
   prefetch(frame_ptr(frame));
   prefetch(frame_ptr(provisional_frame(frame)));
 }
@@ -232,13 +236,12 @@ void TransitionRing::save_replays(Writer& out) const {
   write_column<int64_t>(out, [](const Slot& r) { return r.replays; });
 }
 
-void TransitionRing::load_replays(Reader& in) {
-  const auto replays = in.vector<int64_t>();
+void TransitionRing::restore_replays(const std::vector<int64_t>& replays) {
   if (replays.size() != static_cast<size_t>(capacity_)) Reader::fail("replay counters do not match the capacity");
   for (int64_t slot = 0; slot < capacity_; ++slot) {
     const int64_t value = replays[static_cast<size_t>(slot)];
     if (value < 0 || value > int64_t{UINT32_MAX}) Reader::fail("a replay counter is out of range");
-    record(slot).replays = static_cast<uint32_t>(value);
+    if (slot < size_) record(slot).replays = static_cast<uint32_t>(value);
   }
 }
 
@@ -249,7 +252,7 @@ void TransitionRing::save_priorities(Writer& out) const {
 void TransitionRing::load_priorities(Reader& in) {
   const auto priorities = in.vector<double>();
   if (priorities.size() != static_cast<size_t>(capacity_)) Reader::fail("priorities do not match the capacity");
-  for (int64_t slot = 0; slot < capacity_; ++slot) record(slot).priority = priorities[static_cast<size_t>(slot)];
+  for (int64_t slot = 0; slot < size_; ++slot) record(slot).priority = priorities[static_cast<size_t>(slot)];
 }
 
 void TransitionRing::frames_of_inline(std::vector<int64_t>& next_frame, std::vector<uint8_t>& pool) const {
@@ -341,9 +344,9 @@ void TransitionRing::load(Reader& in) {
   total_ = total;
   oldest_slot_ = oldest_id() % static_cast<uint64_t>(capacity_);
   oldest_frame_ = oldest_id() % static_cast<uint64_t>(num_frames_);
-  for (int64_t slot = 0; slot < capacity_; ++slot) {
+  for (int64_t slot = 0; slot < size_; ++slot) {  // a slot never filled has no record
     const size_t i = static_cast<size_t>(slot);
-    Slot& loaded = record(slot);
+    Slot& loaded = inline_frames() ? record(slot) : *new (&record(slot)) Slot{};
     loaded.next_frame = static_cast<int32_t>(next_frame[i]);
     loaded.action = actions[i];
     loaded.reward = rewards[i];

@@ -15,6 +15,11 @@
 // Invariant: every live transition's obs and next_obs read back exactly as given; storage is
 // about one frame per transition plus one pooled frame per live episode end.
 //
+// Units: each ring frame shares a unit with the record (action, reward, flags, next_obs
+// reference, counters) of the transition whose obs it is: [record | frame], so a sampled
+// transition's record, obs and (usually adjacent) next_obs are one contiguous run of lines
+// instead of a record from one array and frames from another.
+//
 // Inline frames: observations of at most kInlineFrameBytes (classic-control vectors, the
 // index-only benchmarks) are not put in frames at all. Their obs and next_obs sit in the second
 // half of the transition's own 64-byte record line, so a sampled transition is one random
@@ -44,7 +49,7 @@ class TransitionRing {
   int64_t size() const { return size_; }
   int64_t frame_bytes() const { return frame_bytes_; }
   int64_t num_envs() const { return num_envs_; }
-  bool inline_frames() const { return record_stride_ == sizeof(InlineRecord); }
+  bool inline_frames() const { return frame_bytes_ <= kInlineFrameBytes; }
   bool full() const { return size_ == capacity_; }
   uint64_t total_added() const { return total_; }
   uint64_t oldest_id() const { return total_ - static_cast<uint64_t>(size_); }
@@ -95,8 +100,9 @@ class TransitionRing {
   // The counters (priorities) of every slot, in Writer::vector's format of a
   // std::vector<int64_t> (std::vector<double>).
   void save_replays(Writer& out) const;
-  void load_replays(Reader& in);
   void save_priorities(Writer& out) const;
+  // The counters (priorities) read from those vectors, after load(): live slots take theirs.
+  void restore_replays(const std::vector<int64_t>& replays);
   void load_priorities(Reader& in);
 
   // Live transitions and the frames they use, in the frame layout whichever layout this ring
@@ -114,10 +120,10 @@ class TransitionRing {
   int64_t observation_bytes() const;
 
  private:
-  // Everything a slot holds besides its frames, in one aligned record, so that gathering a
-  // random transition reads one cache line for it instead of one per column. (Checkpoints
-  // still store the columns one after another.)
-  struct alignas(32) Slot {
+  // Everything a slot holds besides its frames, in one record, so that gathering a random
+  // transition reads it with its frame instead of one line per column. (Checkpoints still
+  // store the columns one after another.)
+  struct Slot {
     int64_t action = 0;
     double priority = 0.0;   // PER's raw p, kept here by the owner (unused by other samplers)
     int32_t next_frame = 0;  // where next_obs lives (< F: ring frame; >= F: F + pool frame); unused inline
@@ -126,7 +132,7 @@ class TransitionRing {
     uint8_t terminated = 0;
     uint8_t truncated = 0;
   };
-  static_assert(sizeof(Slot) == 32, "one slot record is half a cache line");
+  static_assert(sizeof(Slot) == 32, "one slot record is 32 bytes");
   // A record with its transition's obs and next_obs: one line (inline frames).
   struct alignas(64) InlineRecord {
     Slot record;
@@ -138,9 +144,17 @@ class TransitionRing {
     void operator()(uint8_t* p) const;
   };
 
-  Slot& record(int64_t slot) { return *reinterpret_cast<Slot*>(records_.get() + slot * record_stride_); }
-  const Slot& record(int64_t slot) const {
-    return *reinterpret_cast<const Slot*>(records_.get() + slot * record_stride_);
+  // A live slot's record (slot < size()): with inline frames the slot's line, otherwise the
+  // unit of its transition's obs frame.
+  int64_t record_offset(int64_t slot) const {
+    return (inline_frames() ? slot : live_frame(id_of_slot(slot))) * unit_bytes_;
+  }
+  Slot& record(int64_t slot) { return *reinterpret_cast<Slot*>(units_.get() + record_offset(slot)); }
+  const Slot& record(int64_t slot) const { return *reinterpret_cast<const Slot*>(units_.get() + record_offset(slot)); }
+  // The record in a ring frame's unit (frame layout).
+  Slot& frame_record(int64_t frame) { return *reinterpret_cast<Slot*>(units_.get() + frame * unit_bytes_); }
+  const Slot& frame_record(int64_t frame) const {
+    return *reinterpret_cast<const Slot*>(units_.get() + frame * unit_bytes_);
   }
   // The inline obs and next_obs of a slot (inline frames only).
   uint8_t* inline_obs(int64_t slot) { return reinterpret_cast<InlineRecord&>(record(slot)).obs; }
@@ -151,7 +165,10 @@ class TransitionRing {
   const uint8_t* inline_next_obs(int64_t slot) const {
     return reinterpret_cast<const InlineRecord&>(record(slot)).next_obs;
   }
-  void append_frames(int64_t slot, const uint8_t* obs, const uint8_t* next_obs, int64_t size_after);
+  // The frame layout's part of append(): pool bookkeeping and the frames; returns the
+  // next_obs frame reference.
+  int64_t append_frames(int64_t slot, int64_t obs_frame, const uint8_t* obs, const uint8_t* next_obs,
+                        int64_t size_after);
   void gather_inline(const uint64_t* ids, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
                      float* rewards, bool* terminated, bool* truncated) const;
   // The frame layout's next_frame column and pool for the inline records (what a frame ring
@@ -160,7 +177,7 @@ class TransitionRing {
   template <typename T, typename Field>
   void write_column(Writer& out, Field field) const;
 
-  uint8_t* ring_frame(int64_t frame) { return frames_.get() + frame * frame_bytes_; }
+  uint8_t* ring_frame(int64_t frame) { return units_.get() + frame * unit_bytes_ + sizeof(Slot); }
   const uint8_t* frame_ptr(int64_t frame_ref) const;
   // x mod m for 0 <= x < 2m: a compare instead of a division.
   static int64_t wrap(uint64_t x, int64_t m) {
@@ -183,16 +200,16 @@ class TransitionRing {
   uint64_t oldest_slot_ = 0;   // oldest_id() % capacity
   uint64_t oldest_frame_ = 0;  // oldest_id() % F
 
-  // Left uninitialised so untouched pages cost no resident memory. Empty with inline frames.
-  std::unique_ptr<uint8_t[]> frames_;
   std::vector<uint8_t> pool_;
   std::vector<int64_t> free_pool_frames_;
   int64_t pooled_in_use_ = 0;
 
-  // capacity records of record_stride_ bytes (sizeof(Slot), or sizeof(InlineRecord) with
-  // inline frames), 64-byte aligned.
-  int64_t record_stride_;
-  std::unique_ptr<uint8_t[], AlignedDelete> records_;
+  // With inline frames, capacity InlineRecords (unit_bytes_ = 64); otherwise F units of
+  // unit_bytes_ = sizeof(Slot) + frame bytes rounded up to 16: a record, then its frame. A
+  // frame-layout unit is left unwritten (untouched pages cost no resident memory) until a
+  // transition's obs takes its frame and append() creates its record. 64-byte aligned.
+  int64_t unit_bytes_;
+  std::unique_ptr<uint8_t[], AlignedDelete> units_;
 };
 
 }  // namespace replaycore
