@@ -114,6 +114,10 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int
     oldest_slot_ = static_cast<uint64_t>(wrap(oldest_slot_ + 1, capacity_));
     oldest_frame_ = static_cast<uint64_t>(wrap(oldest_frame_ + 1, num_frames_));
   }
+  // The next append evicts the transition now oldest: its record is read then (and its unit's
+  // frame overwritten), a line last touched capacity appends ago. Requested now, so the miss
+  // overlaps whatever the caller does in between.
+  if (!inline_frames() && full()) prefetch_for_write(&frame_record(static_cast<int64_t>(oldest_frame_)));
   return id;
 }
 
