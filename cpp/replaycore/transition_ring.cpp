@@ -206,7 +206,7 @@ void TransitionRing::gather_inline(const uint64_t* ids, int64_t count, uint8_t* 
   for (int64_t start = 0; start < count; start += kGatherChunk) {
     const int64_t n = std::min(count - start, kGatherChunk);
     for (int64_t i = 0; i < n; ++i) {
-      at[i] = &reinterpret_cast<const InlineRecord&>(record(live_slot(ids[start + i])));
+      at[i] = &inline_record(live_slot(ids[start + i]));
       prefetch(at[i]);
     }
     for (int64_t i = 0; i < n; ++i) {
@@ -227,7 +227,7 @@ void TransitionRing::prefetch_slot(int64_t slot) const {
     // without keeping it in L2 (in steady state at 10^7, UER 1.03 -> 0.95 us, USR 1.60 -> 1.54,
     // PER 2.87 -> 2.80; unchanged at 10^5). The same hint on frames or bucket members made
     // the reference sample and USR at 10^5 far slower.
-    prefetch_once(&record(slot));
+    prefetch_once(&inline_record(slot));
     return;
   }
   const int64_t frame = live_frame(id_of_slot(slot));

@@ -144,27 +144,31 @@ class TransitionRing {
     void operator()(uint8_t* p) const;
   };
 
-  // A live slot's record (slot < size()): with inline frames the slot's line, otherwise the
-  // unit of its transition's obs frame.
-  int64_t record_offset(int64_t slot) const {
-    return (inline_frames() ? slot : live_frame(id_of_slot(slot))) * unit_bytes_;
+  // A slot's line (inline frames only).
+  InlineRecord& inline_record(int64_t slot) {
+    return *reinterpret_cast<InlineRecord*>(units_.get() + slot * int64_t{sizeof(InlineRecord)});
   }
-  Slot& record(int64_t slot) { return *reinterpret_cast<Slot*>(units_.get() + record_offset(slot)); }
-  const Slot& record(int64_t slot) const { return *reinterpret_cast<const Slot*>(units_.get() + record_offset(slot)); }
+  const InlineRecord& inline_record(int64_t slot) const {
+    return *reinterpret_cast<const InlineRecord*>(units_.get() + slot * int64_t{sizeof(InlineRecord)});
+  }
+  // A live slot's record (slot < size()): with inline frames in the slot's line, otherwise in
+  // the unit of its transition's obs frame.
+  Slot& record(int64_t slot) {
+    return inline_frames() ? inline_record(slot).record : frame_record(live_frame(id_of_slot(slot)));
+  }
+  const Slot& record(int64_t slot) const {
+    return inline_frames() ? inline_record(slot).record : frame_record(live_frame(id_of_slot(slot)));
+  }
   // The record in a ring frame's unit (frame layout).
   Slot& frame_record(int64_t frame) { return *reinterpret_cast<Slot*>(units_.get() + frame * unit_bytes_); }
   const Slot& frame_record(int64_t frame) const {
     return *reinterpret_cast<const Slot*>(units_.get() + frame * unit_bytes_);
   }
   // The inline obs and next_obs of a slot (inline frames only).
-  uint8_t* inline_obs(int64_t slot) { return reinterpret_cast<InlineRecord&>(record(slot)).obs; }
-  uint8_t* inline_next_obs(int64_t slot) { return reinterpret_cast<InlineRecord&>(record(slot)).next_obs; }
-  const uint8_t* inline_obs(int64_t slot) const {
-    return reinterpret_cast<const InlineRecord&>(record(slot)).obs;
-  }
-  const uint8_t* inline_next_obs(int64_t slot) const {
-    return reinterpret_cast<const InlineRecord&>(record(slot)).next_obs;
-  }
+  uint8_t* inline_obs(int64_t slot) { return inline_record(slot).obs; }
+  uint8_t* inline_next_obs(int64_t slot) { return inline_record(slot).next_obs; }
+  const uint8_t* inline_obs(int64_t slot) const { return inline_record(slot).obs; }
+  const uint8_t* inline_next_obs(int64_t slot) const { return inline_record(slot).next_obs; }
   // The frame layout's part of append(): pool bookkeeping and the frames; returns the
   // next_obs frame reference.
   int64_t append_frames(int64_t slot, int64_t obs_frame, const uint8_t* obs, const uint8_t* next_obs,
