@@ -104,10 +104,7 @@ void KeyIndex::draw_slots(Rng& rng, int64_t count, int64_t* slots, SlotHook on_s
   }
 }
 
-int64_t KeyIndex::draw_slot_in(int32_t bucket, Rng& rng) const {
-  const Members members = members_of(bucket);
-  return members.data[rng.below(members.size)];
-}
+int64_t KeyIndex::draw_slot_in(int32_t bucket, Rng& rng) const { return *pick_member(bucket, rng); }
 
 int32_t KeyIndex::find(uint64_t key) const {
   return bucket_of_key_.find(key);  // FlatKeyMap::kEmpty == kAbsent

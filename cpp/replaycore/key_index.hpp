@@ -57,8 +57,7 @@ class KeyIndex {
   // Uniform slot among those of one bucket.
   int64_t draw_slot_in(int32_t bucket, Rng& rng) const;
   // draw_slot_in's draw without the read: the chosen member's address, its line requested,
-  // so that a batch of draws can read their members after all the requests (the same RNG
-  // stream as draw_slot_in).
+  // so that a batch of draws can read their members after all the requests.
   const int32_t* pick_member(int32_t bucket, Rng& rng) const {
     const Members members = members_of(bucket);
     const int32_t* picked = members.data + rng.below(members.size);

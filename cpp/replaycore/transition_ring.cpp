@@ -16,6 +16,19 @@ namespace {
 constexpr int64_t kGatherChunk = 16;
 }  // namespace
 
+void TransitionRing::copy_scalars(const Slot& record, size_t row, int64_t* actions, float* rewards, bool* terminated,
+                                  bool* truncated) {
+  if (actions) actions[row] = record.action;
+  if (rewards) rewards[row] = record.reward;
+  if (terminated) terminated[row] = record.terminated != 0;
+  if (truncated) truncated[row] = record.truncated != 0;
+}
+
+uint64_t TransitionRing::first_unshared_id() const {
+  const uint64_t envs = static_cast<uint64_t>(num_envs_);
+  return std::max(oldest_id(), total_ >= envs ? total_ - envs : 0);
+}
+
 void TransitionRing::AlignedDelete::operator()(uint8_t* p) const { ::operator delete(p, std::align_val_t{64}); }
 
 TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs)
@@ -190,10 +203,7 @@ void TransitionRing::gather(const uint64_t* ids, int64_t count, uint8_t* obs, ui
       const size_t row = static_cast<size_t>(start + i);
       if (obs) std::memcpy(obs + row * bytes, obs_at[i], bytes);
       if (next_obs) std::memcpy(next_obs + row * bytes, next_at[i], bytes);
-      if (actions) actions[row] = at[i]->action;
-      if (rewards) rewards[row] = at[i]->reward;
-      if (terminated) terminated[row] = at[i]->terminated != 0;
-      if (truncated) truncated[row] = at[i]->truncated != 0;
+      copy_scalars(*at[i], row, actions, rewards, terminated, truncated);
     }
   }
 }
@@ -213,10 +223,7 @@ void TransitionRing::gather_inline(const uint64_t* ids, int64_t count, uint8_t* 
       const size_t row = static_cast<size_t>(start + i);
       if (obs) std::memcpy(obs + row * bytes, at[i]->obs, bytes);
       if (next_obs) std::memcpy(next_obs + row * bytes, at[i]->next_obs, bytes);
-      if (actions) actions[row] = at[i]->record.action;
-      if (rewards) rewards[row] = at[i]->record.reward;
-      if (terminated) terminated[row] = at[i]->record.terminated != 0;
-      if (truncated) truncated[row] = at[i]->record.truncated != 0;
+      copy_scalars(at[i]->record, row, actions, rewards, terminated, truncated);
     }
   }
 }
@@ -283,7 +290,7 @@ void TransitionRing::frames_of_inline(std::vector<int64_t>& next_frame, std::vec
 void TransitionRing::save(Writer& out) const {
   out.value(size_);
   out.value(total_);
-  // The columns in the format of Writer::vector, through a bounded buffer.
+  // The columns in the format of Writer::vector (the frame layout's through a bounded buffer).
   std::vector<int64_t> inline_next_frame;
   std::vector<uint8_t> inline_pool;
   if (inline_frames()) {
@@ -306,12 +313,11 @@ void TransitionRing::save(Writer& out) const {
     out.value(pooled_in_use_);
   }
   const size_t bytes = static_cast<size_t>(frame_bytes_);
-  const uint64_t envs = static_cast<uint64_t>(num_envs_);
   for (uint64_t id = oldest_id(); id < total_; ++id) {
     out.bytes(inline_frames() ? inline_obs(slot_of(id)) : frame_ptr(static_cast<int64_t>(id % num_frames_)), bytes);
   }
   // Provisional next_obs frames of the newest transitions (no later obs shares them yet).
-  for (uint64_t id = std::max(oldest_id(), total_ >= envs ? total_ - envs : 0); id < total_; ++id) {
+  for (uint64_t id = first_unshared_id(); id < total_; ++id) {
     const int64_t slot = slot_of(id);
     if (inline_frames()) {
       out.bytes(inline_next_obs(slot), bytes);
@@ -365,9 +371,8 @@ void TransitionRing::load(Reader& in) {
     return inline_frames() ? staged.data() + static_cast<size_t>(frame) * bytes : ring_frame(frame);
   };
   const uint64_t frames = static_cast<uint64_t>(num_frames_);
-  const uint64_t envs = static_cast<uint64_t>(num_envs_);
   for (uint64_t id = oldest_id(); id < total_; ++id) in.bytes(frame_at(static_cast<int64_t>(id % frames)), bytes);
-  for (uint64_t id = std::max(oldest_id(), total_ >= envs ? total_ - envs : 0); id < total_; ++id) {
+  for (uint64_t id = first_unshared_id(); id < total_; ++id) {
     const int64_t frame = next_frame[static_cast<size_t>(slot_of(id))];
     if (frame < num_frames_) in.bytes(frame_at(frame), bytes);
   }

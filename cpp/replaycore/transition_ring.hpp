@@ -180,6 +180,12 @@ class TransitionRing {
   void frames_of_inline(std::vector<int64_t>& next_frame, std::vector<uint8_t>& pool) const;
   template <typename T, typename Field>
   void write_column(Writer& out, Field field) const;
+  // A gathered row's scalar fields (any pointer may be null).
+  static void copy_scalars(const Slot& record, size_t row, int64_t* actions, float* rewards, bool* terminated,
+                           bool* truncated);
+  // The newest transitions, from here to total_added(): no later obs of their stream shares
+  // their provisional next_obs frame yet.
+  uint64_t first_unshared_id() const;
 
   uint8_t* ring_frame(int64_t frame) { return units_.get() + frame * unit_bytes_ + sizeof(Slot); }
   const uint8_t* frame_ptr(int64_t frame_ref) const;
