@@ -8,14 +8,12 @@ namespace {
 // Held for the interpreter's lifetime once registered, never released.
 PyTypeObject* batch_type = nullptr;
 
-constexpr int kFields = kBatchFields;
-
 // The seven arrays as one batch_type instance, built in C (tuple.__new__), without a
 // Python-level constructor call.
-py::object make_batch(py::array fields[kFields]) {
-  PyObject* items = PyTuple_New(kFields);
+py::object make_batch(py::array fields[kBatchFields]) {
+  PyObject* items = PyTuple_New(kBatchFields);
   if (items == nullptr) throw py::error_already_set();
-  for (int i = 0; i < kFields; ++i) PyTuple_SET_ITEM(items, i, fields[i].release().ptr());
+  for (int i = 0; i < kBatchFields; ++i) PyTuple_SET_ITEM(items, i, fields[i].release().ptr());
   py::object tuple = py::reinterpret_steal<py::object>(items);
   if (batch_type == nullptr) return tuple;
   const py::tuple args = py::make_tuple(tuple);
@@ -54,7 +52,7 @@ bool has_weak_references(PyObject* object) {
 void register_batch_type(const py::type& type) {
   auto* object = reinterpret_cast<PyTypeObject*>(type.ptr());
   if (!PyType_IsSubtype(object, &PyTuple_Type) || !py::hasattr(type, "_fields") ||
-      py::len(type.attr("_fields")) != static_cast<size_t>(kFields)) {
+      py::len(type.attr("_fields")) != static_cast<size_t>(kBatchFields)) {
     throw py::type_error("_register_batch_type: expected a named tuple type with 7 fields, got " +
                          py::repr(type).cast<std::string>());
   }
@@ -67,14 +65,14 @@ SampleBatches::SampleBatches(ObsDtype dtype, const Shape& obs_shape) : dtype_(dt
   frame_dims_.insert(frame_dims_.end(), obs_shape.begin(), obs_shape.end());
   frame_bytes_ = itemsize(dtype);
   for (const py::ssize_t dim : obs_shape) frame_bytes_ *= static_cast<size_t>(dim);
-  for (int i = 0; i < kFields; ++i) descriptors_[static_cast<size_t>(i)] = builtin_descr(field_type(i, dtype_));
+  for (int i = 0; i < kBatchFields; ++i) descriptors_[static_cast<size_t>(i)] = builtin_descr(field_type(i, dtype_));
 }
 
 py::object SampleBatches::make(py::ssize_t rows) const {
   Shape dims = frame_dims_;
   dims[0] = rows;
-  py::array fields[kFields];
-  for (int i = 0; i < kFields; ++i) {
+  py::array fields[kBatchFields];
+  for (int i = 0; i < kBatchFields; ++i) {
     fields[i] = empty_array(field_type(i, dtype_), is_frame(i) ? static_cast<int>(dims.size()) : 1, dims.data());
   }
   return make_batch(fields);
@@ -87,10 +85,10 @@ bool SampleBatches::reusable(PyObject* batch, py::ssize_t rows) const {
   return false;
 #else
   if (batch == nullptr || Py_REFCNT(batch) != 1) return false;
-  if (Py_TYPE(batch) != (batch_type ? batch_type : &PyTuple_Type) || PyTuple_GET_SIZE(batch) != kFields) return false;
+  if (Py_TYPE(batch) != (batch_type ? batch_type : &PyTuple_Type) || PyTuple_GET_SIZE(batch) != kBatchFields) return false;
   using api = py::detail::npy_api;
   constexpr int kFresh = api::NPY_ARRAY_C_CONTIGUOUS_ | api::NPY_ARRAY_OWNDATA_ | api::NPY_ARRAY_WRITEABLE_;
-  for (int i = 0; i < kFields; ++i) {
+  for (int i = 0; i < kBatchFields; ++i) {
     PyObject* field = PyTuple_GET_ITEM(batch, i);
     if (Py_REFCNT(field) != 1 || !py::isinstance<py::array>(field) || has_weak_references(field)) return false;
     const auto* array = py::detail::array_proxy(field);

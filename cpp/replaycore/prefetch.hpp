@@ -7,31 +7,23 @@
 
 namespace replaycore {
 
-inline void prefetch(const void* address) {
+// __builtin_prefetch(address, kWrite, kLocality): both must be compile-time constants.
+template <int kWrite, int kLocality>
+inline void prefetch_hint(const void* address) {
 #if defined(__GNUC__) || defined(__clang__)
-  __builtin_prefetch(address, 0, 3);
+  __builtin_prefetch(address, kWrite, kLocality);
 #else
   (void)address;
 #endif
 }
+
+inline void prefetch(const void* address) { prefetch_hint<0, 3>(address); }
 
 // For a line that will be read once and not again soon (a random record of a ring far larger
 // than the cache): requested without a place in the outer caches (x86: prefetchnta).
-inline void prefetch_once(const void* address) {
-#if defined(__GNUC__) || defined(__clang__)
-  __builtin_prefetch(address, 0, 0);
-#else
-  (void)address;
-#endif
-}
+inline void prefetch_once(const void* address) { prefetch_hint<0, 0>(address); }
 
-inline void prefetch_for_write(const void* address) {
-#if defined(__GNUC__) || defined(__clang__)
-  __builtin_prefetch(address, 1, 3);
-#else
-  (void)address;
-#endif
-}
+inline void prefetch_for_write(const void* address) { prefetch_hint<1, 3>(address); }
 
 // Every cache line of [data, data + bytes). O(bytes / 64).
 inline void prefetch_range(const void* data, size_t bytes) {

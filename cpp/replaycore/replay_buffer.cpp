@@ -271,7 +271,7 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const d
   }
   // Every leaf is checked before anything changes, so a refused update changes nothing.
   for (size_t i = 0; i < n; ++i) {
-    leaf_scratch_[i] = priority_leaf(std::fabs(td_errors[i]) + config_.eps);
+    leaf_scratch_[i] = priority_leaf(priority_of(td_errors[i]));
     if (!(leaf_scratch_[i] <= SumTree::kMaxLeaf)) {
       char got[32];
       std::snprintf(got, sizeof got, "%.6g", td_errors[i]);
@@ -280,7 +280,7 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* ids, const d
     }
   }
   for (size_t i = 0; i < n; ++i) {
-    const double priority = std::fabs(td_errors[i]) + config_.eps;
+    const double priority = priority_of(td_errors[i]);
     ring_.priority(slot_scratch_[i]) = priority;
     if (priority > max_priority_) max_priority_ = priority;
   }

@@ -149,6 +149,8 @@ class ReplayBuffer {
   void draw(int64_t count, uint64_t* ids, float* weights);
   void record_replays(int64_t count, const int64_t* slots);
   void require_encoder(const char* what) const;
+  // PER's raw priority of a TD error, p = |td_error| + eps.
+  double priority_of(double td_error) const { return std::fabs(td_error) + config_.eps; }
   // PER's sum-tree leaf for a raw priority p: p^alpha (callers check it against kMaxLeaf).
   double priority_leaf(double priority) const { return std::pow(priority, config_.alpha); }
   const KeyIndex& index_for(CountKind kind) const;

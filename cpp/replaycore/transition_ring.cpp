@@ -92,7 +92,7 @@ int64_t TransitionRing::take_pool_frame() {
 }
 
 const uint8_t* TransitionRing::frame_ptr(int64_t frame_ref) const {
-  if (frame_ref < num_frames_) return units_.get() + frame_ref * unit_bytes_ + sizeof(Slot);
+  if (frame_ref < num_frames_) return ring_frame(frame_ref);
   return pool_.data() + (frame_ref - num_frames_) * frame_bytes_;
 }
 

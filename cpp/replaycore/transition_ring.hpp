@@ -187,7 +187,9 @@ class TransitionRing {
   // their provisional next_obs frame yet.
   uint64_t first_unshared_id() const;
 
+  // A ring frame, after its unit's record (frame layout).
   uint8_t* ring_frame(int64_t frame) { return units_.get() + frame * unit_bytes_ + sizeof(Slot); }
+  const uint8_t* ring_frame(int64_t frame) const { return units_.get() + frame * unit_bytes_ + sizeof(Slot); }
   const uint8_t* frame_ptr(int64_t frame_ref) const;
   // x mod m for 0 <= x < 2m: a compare instead of a division.
   static int64_t wrap(uint64_t x, int64_t m) {
