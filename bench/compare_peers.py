@@ -9,6 +9,10 @@ samples of 32. Timing: each round times every case once, in a shuffled order, as
 per-call time of several short blocks of calls; a ratio is computed inside each round from
 that round's times, and the table reports the median ratio over rounds and its spread
 (min-max). Absolute times drift on a shared machine; the ratios are what the targets bound.
+Before its blocks, each case makes --warmup-calls untimed calls (4,000, the same for every
+library): the other cases' buffers, about 400 MB, push a buffer's lines out of the caches, and
+a sample needs about 2,000 calls to come back to its steady time (docs/performance.md);
+--warmup-calls 0 times mostly that re-warm, as every run before the sixth session did.
 
 --scaling  the index-only cases (16-byte observations): sample time at capacity 10^7 / 10^5, each
            buffer in its steady state: blocks of 4,000 calls after a 4,000-call warm-up. After
@@ -92,11 +96,11 @@ def args_runner(fn, arg_list):
     return run
 
 
-def time_case(run, calls_per_block, blocks, per_call_divisor=1):
-    """Median per-call microseconds over `blocks` blocks (after one warm-up block)."""
-    run(calls_per_block)
-    times = [run(calls_per_block) / calls_per_block / per_call_divisor * 1e6 for _ in range(blocks)]
-    return statistics.median(times)
+def time_blocks(run, calls_per_block, blocks, per_call_divisor=1, warmup_calls=0):
+    """Per-call microseconds of each of `blocks` blocks, after `warmup_calls` untimed calls (at
+    least one block's worth)."""
+    run(max(warmup_calls, calls_per_block))
+    return [run(calls_per_block) / calls_per_block / per_call_divisor * 1e6 for _ in range(blocks)]
 
 
 def summarise(values):
@@ -114,8 +118,8 @@ def build_cases(args, frames):
 
     # replaycore, every buffer
     for kind in KINDS:
-        rc = Replaycore(kind, CAPACITY)
-        fill(rc.fill, CAPACITY, frames)
+        rc = Replaycore(kind, args.capacity)
+        fill(rc.fill, args.capacity, frames)
         chunk = new_stream_chunk(2)
         cases.append((f"add.replaycore.{kind}", args_runner(rc.add, rc.add_args(chunk)), 1, args.calls))
         batch_args = rc.batch_args(chunk, 8)
@@ -134,7 +138,7 @@ def build_cases(args, frames):
             if prioritized and name == "sb3":
                 continue  # SB3 has no prioritized buffer
             try:
-                peer = cls(CAPACITY, prioritized=prioritized) if name != "sb3" else cls(CAPACITY)
+                peer = cls(args.capacity, prioritized=prioritized) if name != "sb3" else cls(args.capacity)
             except ImportError as error:
                 print(f"  {name}: not installed ({error})", flush=True)
                 break
@@ -143,7 +147,7 @@ def build_cases(args, frames):
                 unavailable[f"{name}{'.per' if prioritized else ''}"] = str(error)
                 continue
             t0 = time.perf_counter()
-            fill(peer.fill, CAPACITY, frames)
+            fill(peer.fill, args.capacity, frames)
             print(f"  built {peer.name} (filled in {time.perf_counter() - t0:.1f} s)", flush=True)
             # Peers are slower: fewer calls per block keeps the run short.
             calls = max(args.calls // 4, 50)
@@ -174,12 +178,17 @@ def compare(args):
     print("building buffers ...", flush=True)
     cases, available, unavailable = build_cases(args, frames)
     times = {name: [] for name, *_ in cases}
+    traces = {name: [] for name in args.trace or () if name in times}
     order = random.Random(0)
     for r in range(args.rounds):
         shuffled = cases[:]
         order.shuffle(shuffled)
         for name, run, divisor, calls in shuffled:
-            times[name].append(time_case(run, max(calls // args.blocks, 1), args.blocks, divisor))
+            blocks = time_blocks(run, max(calls // args.blocks, 1), args.blocks, divisor,
+                                 warmup_calls=args.warmup_calls // divisor)
+            times[name].append(statistics.median(blocks))
+            if name in traces:
+                traces[name].append(blocks)
         print(f"  round {r + 1}/{args.rounds} done", flush=True)
 
     ratios = {}
@@ -193,7 +202,7 @@ def compare(args):
         s = summarise(per_round)
         ratios[label] = {**s, "target": bound, "met": s["median"] <= bound, "numerator": num, "denominator": ref_name}
     return {"times_us": {k: summarise(v) for k, v in times.items()}, "ratios": ratios, "peers": available,
-            "unavailable": unavailable}
+            "unavailable": unavailable, "warmup_calls": args.warmup_calls, "traces": traces}
 
 
 # -- index-only scaling ------------------------------------------------------------------
@@ -213,7 +222,7 @@ def scaling(args):
     for _ in range(args.rounds):
         order.shuffle(cases)
         for name, run in cases:
-            times[name].append(time_case(run, args.scaling_calls, args.scaling_blocks))
+            times[name].append(statistics.median(time_blocks(run, args.scaling_calls, args.scaling_blocks)))
     ratios = {}
     big = args.scaling_capacity
     for kind in ("uer", "per", "usr"):
@@ -356,6 +365,13 @@ def print_table(title, ratios):
               f"{'yes' if r['met'] else 'NO'}" + (f"  (vs {r['denominator']})" if "denominator" in r else ""))
 
 
+def print_traces(traces):
+    """Each traced case's block times in order (median over rounds): a warm-up shows as a falling row."""
+    for name, rounds in traces.items():
+        print(f"\n{name}, µs per call of each block in order (median over rounds):")
+        print(" ".join(f"{statistics.median(block):.2f}" for block in zip(*rounds)))
+
+
 def print_times(times):
     print(f"\n{'case':34s} {'median us':>10s} {'min':>9s} {'max':>9s}")
     for name, t in sorted(times.items()):
@@ -365,9 +381,15 @@ def print_times(times):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--rounds", type=int, default=9)
+    parser.add_argument("--capacity", type=int, default=CAPACITY, help="of the main comparison's buffers")
     parser.add_argument("--calls", type=int, default=2000, help="replaycore calls per case and round")
     parser.add_argument("--blocks", type=int, default=10, help="timed blocks per case and round")
+    parser.add_argument("--warmup-calls", type=int, default=4000,
+                        help="untimed calls of each case before its blocks, in every round (add_batch8: "
+                             "this many rows); 0: one block, as every run before the sixth session")
     parser.add_argument("--peers", nargs="*", help="only these peers (default: every installed one)")
+    parser.add_argument("--trace", nargs="*", metavar="CASE",
+                        help="keep and print these cases' block times in order, e.g. sample.replaycore.uer")
     parser.add_argument("--json", default="compare_peers.json", help="where to write the results")
     parser.add_argument("--no-compare", action="store_true", help="skip the main comparison")
     parser.add_argument("--scaling", action="store_true")
@@ -388,11 +410,12 @@ def main(argv=None):
 
     result = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(),
               "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
-              "workload": {"capacity": CAPACITY, "obs_shape": OBS_SHAPE, "batch": BATCH, "rounds": args.rounds}}
+              "workload": {"capacity": args.capacity, "obs_shape": OBS_SHAPE, "batch": BATCH, "rounds": args.rounds}}
     print(json.dumps(result["machine"]))
     if not args.no_compare:
         result["compare"] = compare(args)
         print_times(result["compare"]["times_us"])
+        print_traces(result["compare"]["traces"])
         print_table("Targets (median ratio over rounds, same-round times)", result["compare"]["ratios"])
     if args.scaling:
         print("\nscaling (index only, 16-byte observations) ...", flush=True)

@@ -35,7 +35,8 @@ def main(path: str) -> None:
            f"Command: `{result['command']}`", ""]
     if "compare" in result:
         c = result["compare"]
-        out += ["Targets (median over rounds of the same-round ratio; min and max over rounds):", ""]
+        warmup = f", each case after a {c['warmup_calls']:,}-call warm-up" if c.get("warmup_calls") else ""
+        out += [f"Targets (median over rounds of the same-round ratio; min and max over rounds{warmup}):", ""]
         out += ratio_table(c["ratios"]) + [""]
         out += ["Per-call times (median over rounds of each round's median; µs):", ""]
         out += times_table(c["times_us"]) + [""]

@@ -1,0 +1,42 @@
+"""compare_peers.py and in_training_loop.py still run end to end and write every ratio they
+report (tiny buffers and call counts, untimed: the numbers mean nothing here)."""
+
+import json
+
+import pytest
+
+import compare_peers
+import in_training_loop
+
+
+def test_compare_peers_writes_every_target_ratio(tmp_path):
+    out = tmp_path / "compare.json"
+    assert compare_peers.main(["--rounds", "2", "--capacity", "2000", "--calls", "40", "--blocks", "2",
+                               "--warmup-calls", "16", "--peers", "cpprb", "--trace", "sample.replaycore.uer",
+                               "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["compare"]["warmup_calls"] == 16
+    trace = result["compare"]["traces"]["sample.replaycore.uer"]
+    assert len(trace) == 2 and all(len(blocks) == 2 for blocks in trace)
+    ratios = result["compare"]["ratios"]
+    if "cpprb" in result["compare"]["peers"]:
+        expected = {label for label, *_ in compare_peers.TARGETS}
+    else:  # without a peer only the replaycore-to-replaycore ratios exist
+        expected = {label for label, _, den, _ in compare_peers.TARGETS if not den.startswith("peer:")}
+    assert set(ratios) == expected
+    for r in ratios.values():
+        assert len(r["rounds"]) == 2 and all(v > 0 for v in r["rounds"])
+        assert r["met"] == (r["median"] <= r["target"])
+
+
+def test_in_training_loop_times_every_library(tmp_path):
+    pytest.importorskip("torch")
+    out = tmp_path / "loop.json"
+    assert in_training_loop.main(["--rounds", "2", "--capacity", "2000", "--steps", "5", "--warmup-steps", "2",
+                                  "--peers", "cpprb", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert len(result["times_us"]["replaycore.uer"]["rounds"]) == 2
+    for name, times in result["times_us"].items():
+        assert all(t > 0 for t in times["rounds"]), name
+    peers = set(result["times_us"]) - {"replaycore.uer"}
+    assert set(result["ratios"]) == {f"sample.uer / sample.{name}" for name in peers}
