@@ -1,5 +1,5 @@
-"""compare_peers.py and in_training_loop.py still run end to end and write every ratio they
-report (tiny buffers and call counts, untimed: the numbers mean nothing here)."""
+"""compare_peers.py, in_training_loop.py and cold_calls.py still run end to end and report what they
+should (tiny buffers and call counts, untimed: the numbers mean nothing here)."""
 
 import json
 
@@ -40,3 +40,12 @@ def test_in_training_loop_times_every_library(tmp_path):
         assert all(t > 0 for t in times["rounds"]), name
     peers = set(result["times_us"]) - {"replaycore.uer"}
     assert set(result["ratios"]) == {f"sample.uer / sample.{name}" for name in peers}
+
+
+def test_cold_calls_runs(capsys):
+    pytest.importorskip("torch")
+    import cold_calls
+
+    assert cold_calls.main(["--rounds", "1", "--calls", "10", "--capacity", "2000"]) == 0
+    printed = capsys.readouterr().out
+    assert "core.sample(32), 1,000 transitions" in printed and "loop with add: sample(32)" in printed
