@@ -10,9 +10,10 @@ per-call time of several short blocks of calls; a ratio is computed inside each 
 that round's times, and the table reports the median ratio over rounds and its spread
 (min-max). Absolute times drift on a shared machine; the ratios are what the targets bound.
 Before its blocks, each case makes --warmup-calls untimed calls (4,000, the same for every
-library): the other cases' buffers, about 400 MB, push a buffer's lines out of the caches, and
-a sample needs about 2,000 calls to come back to its steady time (docs/performance.md);
---warmup-calls 0 times mostly that re-warm, as every run before the sixth session did.
+library): the other cases' buffers, several hundred MB, push a buffer's lines out of the caches,
+and replaycore's sample needs up to about 4,000 calls to come back to its steady time
+(docs/performance.md, *Which warm-up*); --warmup-calls 0 times mostly that re-warm, as every
+run before the sixth session did.
 
 --scaling  the index-only cases (16-byte observations): sample time at capacity 10^7 / 10^5, each
            buffer in its steady state: blocks of 4,000 calls after a 4,000-call warm-up. After
@@ -178,7 +179,10 @@ def compare(args):
     print("building buffers ...", flush=True)
     cases, available, unavailable = build_cases(args, frames)
     times = {name: [] for name, *_ in cases}
-    traces = {name: [] for name in args.trace or () if name in times}
+    unknown = sorted(set(args.trace or ()) - set(times))
+    if unknown:
+        raise ValueError(f"--trace: no case named {', '.join(unknown)}; the cases are {', '.join(sorted(times))}")
+    traces = {name: [] for name in args.trace or ()}
     order = random.Random(0)
     for r in range(args.rounds):
         shuffled = cases[:]

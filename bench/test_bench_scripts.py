@@ -29,6 +29,12 @@ def test_compare_peers_writes_every_target_ratio(tmp_path):
         assert r["met"] == (r["median"] <= r["target"])
 
 
+def test_compare_peers_refuses_an_unknown_trace_case(tmp_path):
+    with pytest.raises(ValueError, match=r"--trace: no case named sample\.nope; the cases are .*sample\.replaycore\.uer"):
+        compare_peers.main(["--rounds", "1", "--capacity", "200", "--calls", "10", "--blocks", "1",
+                            "--peers", "cpprb", "--trace", "sample.nope", "--json", str(tmp_path / "x.json")])
+
+
 def test_in_training_loop_times_every_library(tmp_path):
     pytest.importorskip("torch")
     out = tmp_path / "loop.json"
