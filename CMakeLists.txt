@@ -57,7 +57,6 @@ pybind11_add_module(_core MODULE
   cpp/bindings/module.cpp
   cpp/bindings/bind_encoders.cpp
   cpp/bindings/bind_replay_buffer.cpp
-  cpp/bindings/fast_call.cpp
   cpp/bindings/numpy_inputs.cpp
   cpp/bindings/sample_batches.cpp)
 target_link_libraries(_core PRIVATE replaycore_core)

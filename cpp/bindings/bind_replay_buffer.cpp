@@ -7,7 +7,6 @@
 #include <memory>
 #include <string>
 
-#include "fast_call.hpp"
 #include "numpy_inputs.hpp"
 #include "sample_batches.hpp"
 #include "replaycore/replay_buffer.hpp"
@@ -111,28 +110,6 @@ class PyReplay {
       core_->sample(batch_size, out);
     }
     return batch;
-  }
-
-  // The bodies of the functions add_function() and sample_function() return (fast_call.hpp):
-  // the same parameters and checks as add and sample.
-  PyObject* add_call(PyObject* const* args, Py_ssize_t nargs, PyObject* kwnames) {
-    static const char* const names[] = {"obs", "action", "reward", "next_obs", "terminated", "truncated"};
-    PyObject* given[6];
-    match_arguments("add", names, 6, 5, args, nargs, kwnames, given);
-    // The scalars in parameter order, then the observations (inside add), as pybind11 did.
-    const int64_t action = integer_argument(given[1], "action");
-    const double reward = number_argument(given[2], "reward");
-    const bool terminated = flag_argument(given[4], "terminated");
-    const bool truncated = given[5] ? flag_argument(given[5], "truncated") : false;
-    add(given[0], action, reward, given[3], terminated, truncated);
-    Py_RETURN_NONE;
-  }
-
-  PyObject* sample_call(PyObject* const* args, Py_ssize_t nargs, PyObject* kwnames) {
-    static const char* const names[] = {"batch_size"};
-    PyObject* batch_size;
-    match_arguments("sample", names, 1, 1, args, nargs, kwnames, &batch_size);
-    return sample(integer_argument(batch_size, "batch_size")).release().ptr();
   }
 
   void update_priorities(py::handle index, py::handle td_error) {
@@ -315,24 +292,6 @@ void bind_replay_buffer(py::module_& m) {
       .def("add_batch", &PyReplay::add_batch, py::arg("obs"), py::arg("action"), py::arg("reward"),
            py::arg("next_obs"), py::arg("terminated"), py::arg("truncated") = py::none())
       .def("sample", &PyReplay::sample, py::arg("batch_size"))
-      .def(
-          "add_function",
-          [](py::object self) {
-            return bound_fast_call<PyReplay, &PyReplay::add_call>(
-                self, self.cast<PyReplay&>(), "add",
-                "add(obs, action, reward, next_obs, terminated, truncated=False)\n--\n\n"
-                "ReplayCore.add as a CPython fast call bound to this core (it keeps the core alive).");
-          },
-          "add as a plain function bound to this core: the same call without pybind11's dispatch.")
-      .def(
-          "sample_function",
-          [](py::object self) {
-            return bound_fast_call<PyReplay, &PyReplay::sample_call>(
-                self, self.cast<PyReplay&>(), "sample",
-                "sample(batch_size)\n--\n\n"
-                "ReplayCore.sample as a CPython fast call bound to this core (it keeps the core alive).");
-          },
-          "sample as a plain function bound to this core: the same call without pybind11's dispatch.")
       .def("update_priorities", &PyReplay::update_priorities, py::arg("index"), py::arg("td_error"))
       .def("priorities", &PyReplay::priorities, py::arg("index"))
       .def("replay_counts", &PyReplay::replay_counts, py::arg("kind"))

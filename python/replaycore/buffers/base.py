@@ -80,7 +80,7 @@ class ReplayBuffer:
                 raise ValueError("encoder: must be None when track_states=False")
         elif encoder is None:
             encoder = RandomProjection(seed=seed)
-        self._attach(_core.ReplayCore(
+        self._core = _core.ReplayCore(
             sampler=self.sampler,
             capacity=capacity,
             obs_shape=list(shape),
@@ -89,13 +89,7 @@ class ReplayBuffer:
             seed=seed,
             encoder=encoder,
             **(_options or {}),  # options not given keep the core's defaults
-        ))
-
-    def _attach(self, core: Any) -> None:
-        self._core = core
-        # add and sample without pybind11's dispatch (docs/performance.md, *Cold calls*).
-        self._add = core.add_function()
-        self._sample_batch = core.sample_function()
+        )
 
     # -- adding ---------------------------------------------------------------------------
     def add(
@@ -112,7 +106,7 @@ class ReplayBuffer:
         ``terminated`` marks a true end of episode (the value of ``next_obs`` is 0);
         ``truncated`` marks a time limit, which is not terminal.
         """
-        self._add(obs, action, reward, next_obs, terminated, truncated)
+        self._core.add(obs, action, reward, next_obs, terminated, truncated)
 
     def add_batch(
         self,
@@ -134,7 +128,7 @@ class ReplayBuffer:
         torch tensors on it (:func:`replaycore.torch_output.batch_to_torch`: no copy on the CPU,
         pinned memory and a non-blocking transfer for CUDA); ``index`` stays numpy.
         """
-        batch: Batch = self._sample_batch(batch_size)  # a Batch, built by the core (registered above)
+        batch: Batch = self._core.sample(batch_size)  # a Batch, built by the core (registered above)
         return batch if device is None else batch_to_torch(batch, device)
 
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
@@ -185,7 +179,7 @@ class ReplayBuffer:
     @classmethod
     def _wrap(cls, core: Any) -> ReplayBuffer:
         buffer = cls.__new__(cls)
-        buffer._attach(core)
+        buffer._core = core
         return buffer
 
     # -- reading --------------------------------------------------------------------------
