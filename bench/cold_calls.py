@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from peers import Replaycore  # noqa: E402
-from workload import BATCH, CAPACITY, NUM_ACTIONS, OBS_SHAPE, Stream, fill, make_frames  # noqa: E402
+from workload import BATCH, CAPACITY, Stream, fill, make_frames  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -33,20 +33,9 @@ def main(argv=None) -> int:
     parser.add_argument("--capacity", type=int, default=CAPACITY, help="of the reference buffer")
     args = parser.parse_args(argv)
 
-    import torch
+    from in_training_loop import make_training_step
 
-    from in_training_loop import training_step
-    from replaycore.dqn.networks import MinAtarCNN
-
-    torch.set_num_threads(1)
-    torch.manual_seed(0)
-    network = MinAtarCNN(OBS_SHAPE, NUM_ACTIONS)
-    optimizer = torch.optim.Adam(network.parameters(), lr=1e-4)
-    obs, target = torch.rand(BATCH, *OBS_SHAPE), torch.rand(BATCH)
-
-    def train():
-        training_step(network, optimizer, obs, target)
-
+    train = make_training_step()
     frames = make_frames()
     small = Replaycore("uer", 1000, track_states=False)
     fill(small.fill, 1000, frames)

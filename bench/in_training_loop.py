@@ -21,23 +21,36 @@ import statistics
 import sys
 import time
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from compare_peers import machine, summarise  # noqa: E402
 from peers import PEERS, Replaycore  # noqa: E402
 from workload import BATCH, CAPACITY, NUM_ACTIONS, OBS_SHAPE, Stream, fill, make_frames  # noqa: E402
 
 
-def training_step(network, optimizer, obs, target):
-    """One Adam step of the Q-network's squared error on a fixed batch."""
-    loss = ((network(obs).max(dim=1).values - target) ** 2).mean()
-    optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    optimizer.step()
+def make_training_step():
+    """train() -> None: one Adam step of the MinAtar Q-network's squared error on a fixed batch
+    (torch on one CPU thread, seeded), the same work for every library."""
+    import torch
+
+    from replaycore.dqn.networks import MinAtarCNN
+
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    network = MinAtarCNN(OBS_SHAPE, NUM_ACTIONS)
+    optimizer = torch.optim.Adam(network.parameters(), lr=1e-4)
+    obs, target = torch.rand(BATCH, *OBS_SHAPE), torch.rand(BATCH)
+
+    def train():
+        loss = ((network(obs).max(dim=1).values - target) ** 2).mean()
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+
+    return train
 
 
-def run_loop(adapter, add_args, steps, warmup_steps, network, optimizer, obs, target) -> list[float]:
+def run_loop(adapter, add_args, steps, warmup_steps, train) -> list[float]:
     """Sample times (µs) of `steps` training steps after `warmup_steps` untimed ones."""
     times = []
     add, sample, clock = adapter.add, adapter.sample, time.perf_counter
@@ -46,7 +59,7 @@ def run_loop(adapter, add_args, steps, warmup_steps, network, optimizer, obs, ta
         t0 = clock()
         sample()
         elapsed = clock() - t0
-        training_step(network, optimizer, obs, target)
+        train()
         if step >= warmup_steps:
             times.append(elapsed * 1e6)
     return times
@@ -62,17 +75,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", default="in_training_loop.json", help="where to write the results")
     args = parser.parse_args(argv)
 
-    import torch
-
-    from replaycore.dqn.networks import MinAtarCNN
-
-    torch.set_num_threads(1)
-    torch.manual_seed(0)
-    network = MinAtarCNN(OBS_SHAPE, NUM_ACTIONS)
-    optimizer = torch.optim.Adam(network.parameters(), lr=1e-4)
-    obs = torch.rand(BATCH, *OBS_SHAPE)
-    target = torch.rand(BATCH)
-
+    train = make_training_step()
     frames = make_frames()
     chunk = Stream(frames, seed=2).chunk(args.warmup_steps + args.steps)
     libraries = {}
@@ -98,7 +101,7 @@ def main(argv=None) -> int:
         order.shuffle(names)
         for name in names:
             adapter, add_args = libraries[name]
-            loop = run_loop(adapter, add_args, args.steps, args.warmup_steps, network, optimizer, obs, target)
+            loop = run_loop(adapter, add_args, args.steps, args.warmup_steps, train)
             times[name].append(statistics.median(loop))
         print(f"  round {r + 1}/{args.rounds} done", flush=True)
 
@@ -107,18 +110,16 @@ def main(argv=None) -> int:
     for name in libraries:
         if name == "replaycore.uer":
             continue
-        per_round = [ours[r] / times[name][r] for r in range(args.rounds)]
-        ratios[f"sample.uer / sample.{name}"] = {"median": statistics.median(per_round), "min": min(per_round),
-                                                 "max": max(per_round), "rounds": per_round}
+        ratios[f"sample.uer / sample.{name}"] = summarise([ours[r] / times[name][r] for r in range(args.rounds)])
     print("\nsample(32) inside a training step, µs (median over rounds of each round's median; min-max):")
     for name, values in times.items():
         print(f"  {name:16s} {statistics.median(values):8.2f}  ({min(values):.2f}-{max(values):.2f})")
     for label, r in ratios.items():
         print(f"  {label:32s} {r['median']:.3f}  ({r['min']:.3f}-{r['max']:.3f})")
-    result = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    result = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": machine(),
               "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
               "steps": args.steps, "warmup_steps": args.warmup_steps, "rounds": args.rounds,
-              "times_us": {k: {"median": statistics.median(v), "rounds": v} for k, v in times.items()},
+              "times_us": {k: summarise(v) for k, v in times.items()},
               "ratios": ratios}
     with open(args.json, "w") as out:
         json.dump(result, out, indent=1)
