@@ -55,18 +55,22 @@ const uint64_t* as_indices(const py::array_t<int64_t>& indices) {
 class PyReplay {
  public:
   PyReplay(const std::string& sampler, int64_t capacity, const Shape& obs_shape, const py::object& obs_dtype,
-           int64_t num_envs, uint64_t seed, std::shared_ptr<StateEncoder> encoder, double alpha, double beta,
-           double eps, double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors,
-           int64_t n_step, double gamma)
+           int64_t num_envs, uint64_t seed, std::shared_ptr<StateEncoder> encoder, const Shape& action_shape,
+           const py::object& action_dtype, double alpha, double beta, double eps, double mix_ratio,
+           const std::string& mix_with, int n_initial, int max_predecessors, int64_t n_step, double gamma)
       : PyReplay(std::make_unique<ReplayBuffer>(
             make_config(sampler, capacity, obs_shape, obs_dtype_from(py::dtype::from_args(obs_dtype)), num_envs, seed,
-                        alpha, beta, eps, mix_ratio, mix_with, n_initial, max_predecessors, n_step, gamma),
+                        action_shape, action_dtype_from(py::dtype::from_args(action_dtype)), alpha, beta, eps,
+                        mix_ratio, mix_with, n_initial, max_predecessors, n_step, gamma),
             std::move(encoder))) {}
 
   explicit PyReplay(std::unique_ptr<ReplayBuffer> core)
       : obs_shape_(core->config().obs_shape.begin(), core->config().obs_shape.end()),
         dtype_(core->config().dtype),
-        batches_(dtype_, obs_shape_),
+        action_shape_(core->config().action_shape.begin(), core->config().action_shape.end()),
+        action_dtype_(core->config().action_dtype),
+        scalar_actions_(default_actions(core->config())),
+        batches_(dtype_, obs_shape_, action_dtype_, action_shape_),
         core_(std::move(core)) {}
 
   // Every argument is checked before anything is added, so a refused add changes nothing.
@@ -74,11 +78,21 @@ class PyReplay {
            py::handle truncated) {
     const py::array o = observations(obs, dtype_, obs_shape_, kSingle, "obs");
     const py::array n = observations(next_obs, dtype_, obs_shape_, kSingle, "next_obs");
-    const int64_t a = integer_scalar(action, "action", 0, std::numeric_limits<int64_t>::max());
+    // A discrete action (the common case) without a numpy conversion.
+    int64_t discrete = 0;
+    py::array a;
+    if (scalar_actions_) {
+      discrete = integer_scalar(action, "action", 0, std::numeric_limits<int64_t>::max());
+    } else {
+      a = actions(action, action_dtype_, action_shape_, kSingle, "action");
+    }
     const float r = finite_float32_scalar(reward, "reward");
     const bool d = bool_scalar(terminated, "terminated");
     const bool t = bool_scalar(truncated, "truncated");
-    core_->add(1, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), &a, &r, &d, &t);
+    const auto* action_bytes = scalar_actions_ ? reinterpret_cast<const uint8_t*>(&discrete)
+                                               : static_cast<const uint8_t*>(a.data());
+    core_->add(1, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), action_bytes, &r, &d,
+               &t);
   }
 
   void add_batch(py::handle obs, py::handle action, py::handle reward, py::handle next_obs, py::handle terminated,
@@ -86,16 +100,15 @@ class PyReplay {
     const py::array o = observations(obs, dtype_, obs_shape_, kAnyRows, "obs");
     const py::ssize_t rows = o.shape(0);
     const py::array n = observations(next_obs, dtype_, obs_shape_, rows, "next_obs");
-    const auto a = int64_column(action, rows, "action");
-    check_actions(a, "action");
+    const py::array a = actions(action, action_dtype_, action_shape_, rows, "action");
     const auto r = float32_column(reward, rows, "reward");
     check_rewards(r, "reward");
     const auto d = bool_column(terminated, rows, "terminated");
     py::array_t<bool> t;
     if (!truncated.is_none()) t = bool_column(truncated, rows, "truncated");
     py::gil_scoped_release release;
-    core_->add(rows, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), a.data(), r.data(),
-               d.data(), truncated.is_none() ? nullptr : t.data());
+    core_->add(rows, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()),
+               static_cast<const uint8_t*>(a.data()), r.data(), d.data(), truncated.is_none() ? nullptr : t.data());
   }
 
   py::object sample(py::handle batch_size_value) {
@@ -154,12 +167,15 @@ class PyReplay {
     frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());
     py::array obs(numpy_dtype(dtype_), frame_shape);
     py::array next_obs(numpy_dtype(dtype_), frame_shape);
-    py::array_t<int64_t> actions(rows);
+    Shape action_dims{rows};
+    action_dims.insert(action_dims.end(), action_shape_.begin(), action_shape_.end());
+    py::array actions(numpy_dtype(action_dtype_), action_dims);
     py::array_t<float> rewards(rows);
     py::array_t<bool> terminated(rows);
     py::array_t<bool> truncated(rows);
     core_->read(rows, as_indices(indices), static_cast<uint8_t*>(obs.mutable_data()),
-                static_cast<uint8_t*>(next_obs.mutable_data()), actions.mutable_data(), rewards.mutable_data(),
+                static_cast<uint8_t*>(next_obs.mutable_data()), static_cast<uint8_t*>(actions.mutable_data()),
+                rewards.mutable_data(),
                 terminated.mutable_data(), truncated.mutable_data());
     return py::make_tuple(obs, actions, rewards, next_obs, terminated, truncated);
   }
@@ -234,12 +250,14 @@ class PyReplay {
   ReplayBuffer& core() { return *core_; }
   const Shape& obs_shape() const { return obs_shape_; }
   py::dtype obs_dtype() const { return numpy_dtype(dtype_); }
+  const Shape& action_shape() const { return action_shape_; }
+  py::dtype action_dtype() const { return numpy_dtype(action_dtype_); }
 
  private:
   static ReplayConfig make_config(const std::string& sampler, int64_t capacity, const Shape& obs_shape, ObsDtype dtype,
-                                  int64_t num_envs, uint64_t seed, double alpha, double beta, double eps,
-                                  double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors,
-                                  int64_t n_step, double gamma) {
+                                  int64_t num_envs, uint64_t seed, const Shape& action_shape, ActionDtype action_dtype,
+                                  double alpha, double beta, double eps, double mix_ratio, const std::string& mix_with,
+                                  int n_initial, int max_predecessors, int64_t n_step, double gamma) {
     ReplayConfig c;
     c.sampler = parse_sampler(sampler);
     c.capacity = capacity;
@@ -247,6 +265,8 @@ class PyReplay {
     c.dtype = dtype;
     c.num_envs = num_envs;
     c.seed = seed;
+    c.action_shape.assign(action_shape.begin(), action_shape.end());
+    c.action_dtype = action_dtype;
     c.alpha = alpha;
     c.beta = beta;
     c.eps = eps;
@@ -261,6 +281,9 @@ class PyReplay {
 
   Shape obs_shape_;
   ObsDtype dtype_;
+  Shape action_shape_;
+  ActionDtype action_dtype_;
+  bool scalar_actions_;     // the default actions: one int64 (add's fast path)
   SampleBatches batches_;  // what sample() returns (touched only with the GIL held)
   std::unique_ptr<ReplayBuffer> core_;
 };
@@ -282,16 +305,25 @@ void bind_replay_buffer(py::module_& m) {
   default_options["n_step"] = defaults.n_step;
   default_options["gamma"] = defaults.gamma;
   m.attr("DEFAULTS") = default_options;
+  py::dict default_actions;  // the action spec's defaults: one discrete action
+  const py::tuple default_action_shape =
+      py::tuple(py::cast(Shape(defaults.action_shape.begin(), defaults.action_shape.end())));
+  const std::string default_action_dtype = dtype_name(defaults.action_dtype);
+  default_actions["action_shape"] = default_action_shape;
+  default_actions["action_dtype"] = default_action_dtype;
+  m.attr("ACTION_DEFAULTS") = default_actions;
   py::dict samplers;  // name -> whether it draws by state key (and so needs an encoder)
   for (const SamplerSpec& spec : sampler_specs()) samplers[spec.name] = spec.needs_state_keys;
   m.attr("SAMPLERS") = samplers;
   m.attr("MIX_WITH") = py::make_tuple(mix_with_name(MixWith::prioritized), mix_with_name(MixWith::uniform));
   py::class_<PyReplay>(m, "ReplayCore", "The C++ replay buffer behind replaycore's buffer classes.")
       .def(py::init<const std::string&, int64_t, const Shape&, const py::object&, int64_t, uint64_t,
-                    std::shared_ptr<StateEncoder>, double, double, double, double, const std::string&, int, int,
-                    int64_t, double>(),
+                    std::shared_ptr<StateEncoder>, const Shape&, const py::object&, double, double, double, double,
+                    const std::string&, int, int, int64_t, double>(),
            py::arg("sampler"), py::arg("capacity"), py::arg("obs_shape"), py::arg("obs_dtype"), py::arg("num_envs"),
-           py::arg("seed"), py::arg("encoder").none(true), py::arg("alpha") = defaults.alpha,
+           py::arg("seed"), py::arg("encoder").none(true),
+           py::arg("action_shape") = default_action_shape, py::arg("action_dtype") = default_action_dtype,
+           py::arg("alpha") = defaults.alpha,
            py::arg("beta") = defaults.beta, py::arg("eps") = defaults.eps, py::arg("mix_ratio") = defaults.mix_ratio,
            py::arg("mix_with") = std::string(mix_with_name(defaults.mix_with)),
            py::arg("n_initial") = defaults.n_initial, py::arg("max_predecessors") = defaults.max_predecessors,
@@ -319,6 +351,9 @@ void bind_replay_buffer(py::module_& m) {
       .def_property_readonly("capacity", [](const PyReplay& self) { return self.core().capacity(); })
       .def_property_readonly("obs_shape", [](const PyReplay& self) { return py::tuple(py::cast(self.obs_shape())); })
       .def_property_readonly("obs_dtype", &PyReplay::obs_dtype)
+      .def_property_readonly("action_shape",
+                             [](const PyReplay& self) { return py::tuple(py::cast(self.action_shape())); })
+      .def_property_readonly("action_dtype", &PyReplay::action_dtype)
       .def_property(
           "beta", [](const PyReplay& self) { return self.core().beta(); },
           [](PyReplay& self, double beta) { self.core().set_beta(beta); })

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 namespace replaycore::bindings {
 
@@ -162,6 +163,112 @@ py::array observations(py::handle value, ObsDtype dtype, const Shape& shape, py:
   return array;
 }
 
+int numpy_type_num(ActionDtype dtype) {
+  switch (dtype) {
+    case ActionDtype::int64:
+      return py::detail::npy_format_descriptor<int64_t>::value;
+    case ActionDtype::float32:
+      return py::detail::npy_format_descriptor<float>::value;
+    case ActionDtype::float64:
+      return py::detail::npy_format_descriptor<double>::value;
+  }
+  return -1;
+}
+
+py::dtype numpy_dtype(ActionDtype dtype) {
+  switch (dtype) {
+    case ActionDtype::int64:
+      return py::dtype::of<int64_t>();
+    case ActionDtype::float32:
+      return py::dtype::of<float>();
+    case ActionDtype::float64:
+      return py::dtype::of<double>();
+  }
+  return py::dtype::of<int64_t>();
+}
+
+ActionDtype action_dtype_from(const py::dtype& dtype) {
+  if (dtype.equal(py::dtype::of<int64_t>())) return ActionDtype::int64;
+  if (dtype.equal(py::dtype::of<float>())) return ActionDtype::float32;
+  if (dtype.equal(py::dtype::of<double>())) return ActionDtype::float64;
+  throw py::type_error("action_dtype: expected int64, float32 or float64, got " + dtype_str(dtype));
+}
+
+namespace {
+// The first entry of `values` that is not a valid action (negative, or not finite), or -1.
+template <typename T>
+py::ssize_t first_bad_action(const T* values, py::ssize_t n) {
+  for (py::ssize_t i = 0; i < n; ++i) {
+    if constexpr (std::is_integral_v<T>) {
+      if (values[i] < 0) return i;
+    } else if (!std::isfinite(values[i])) {
+      return i;
+    }
+  }
+  return -1;
+}
+
+template <typename T>
+std::string action_text(const T& value) {
+  if constexpr (std::is_integral_v<T>) {
+    return std::to_string(value);
+  } else {
+    char text[32];
+    std::snprintf(text, sizeof text, "%g", static_cast<double>(value));
+    return text;
+  }
+}
+
+template <typename T>
+void check_action_values(const py::array& array, ActionDtype dtype, py::ssize_t rows, const char* name) {
+  const T* values = static_cast<const T*>(array.data());
+  const py::ssize_t n = array.size();
+  const py::ssize_t bad = first_bad_action(values, n);
+  if (bad < 0) return;
+  const py::ssize_t per_row = rows > 0 ? n / rows : 1;
+  const std::string where = rows >= 0 ? " at row " + std::to_string(bad / per_row) : "";
+  throw py::value_error(std::string(name) + ": expected " +
+                        (is_integer(dtype) ? std::string("integers >= 0")
+                                           : std::string("finite numbers (stored as ") + dtype_name(dtype) + ")") +
+                        ", got " + action_text(values[bad]) + where);
+}
+}  // namespace
+
+py::array actions(py::handle value, ActionDtype dtype, const Shape& shape, py::ssize_t rows, const char* name) {
+  const int type_num = numpy_type_num(dtype);
+  py::array array;
+  if (is_exact_array(value, type_num, rows, shape.data(), shape.size())) {
+    array = py::reinterpret_borrow<py::array>(value);
+  } else {
+    array = as_ndarray(value, name);
+    const char kind = array.dtype().kind();
+    const bool integer = is_integer(dtype);
+    if (kind != 'i' && kind != 'u' && (integer || kind != 'f')) {
+      throw py::type_error(std::string(name) + ": expected " + (integer ? "integers" : "real numbers") +
+                           ", got dtype " + dtype_str(array.dtype()));
+    }
+    Shape expected = shape;
+    if (rows >= 0) expected.insert(expected.begin(), rows);
+    if (shape_of(array) != expected) {
+      throw py::value_error(std::string(name) + ": expected shape " + shape_str(expected) + ", got " +
+                            shape_str(shape_of(array)));
+    }
+    array = array.attr("astype")(numpy_dtype(dtype), py::arg("order") = "C");
+  }
+  switch (dtype) {
+    case ActionDtype::int64:
+      check_action_values<int64_t>(array, dtype, rows, name);
+      break;
+    case ActionDtype::float32:
+      check_action_values<float>(array, dtype, rows, name);
+      break;
+    case ActionDtype::float64:
+      check_action_values<double>(array, dtype, rows, name);
+      break;
+  }
+  return array;
+}
+
 py::array_t<int64_t> int64_column(py::handle value, py::ssize_t rows, const char* name) {
   return column<int64_t>(value, rows, name, "iu", "integers");
 }
@@ -265,16 +372,6 @@ bool bool_scalar(py::handle value, const char* name) {
     if (overflow == 0 && (number == 0 || number == 1)) return number == 1;
   }
   throw py::type_error(std::string(name) + ": expected a bool, got " + given(value));
-}
-
-void check_actions(const py::array_t<int64_t>& actions, const char* name) {
-  const int64_t* data = actions.data();
-  for (py::ssize_t i = 0; i < actions.shape(0); ++i) {
-    if (data[i] < 0) {
-      throw py::value_error(std::string(name) + ": expected integers >= 0, got " + std::to_string(data[i]) +
-                            " at row " + std::to_string(i));
-    }
-  }
 }
 
 void check_rewards(const py::array_t<float>& rewards, const char* name) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "replaycore/action_dtype.hpp"
 #include "replaycore/obs_dtype.hpp"
 
 namespace replaycore::bindings {
@@ -23,6 +24,9 @@ py::array empty_array(int type_num, int nd, const py::ssize_t* dims);
 int numpy_type_num(ObsDtype dtype);
 py::dtype numpy_dtype(ObsDtype dtype);
 ObsDtype obs_dtype_from(const py::dtype& dtype);  // TypeError unless uint8, bool or float32
+int numpy_type_num(ActionDtype dtype);
+py::dtype numpy_dtype(ActionDtype dtype);
+ActionDtype action_dtype_from(const py::dtype& dtype);  // TypeError unless int64, float32 or float64
 
 // Observations of exactly `dtype`: an ndarray of another dtype is a TypeError (no silent
 // casts); a non-contiguous ndarray or a non-array value (list, tensor) is copied.
@@ -31,6 +35,12 @@ ObsDtype obs_dtype_from(const py::dtype& dtype);  // TypeError unless uint8, boo
 constexpr py::ssize_t kSingle = -1;
 constexpr py::ssize_t kAnyRows = -2;
 py::array observations(py::handle value, ObsDtype dtype, const Shape& shape, py::ssize_t rows, const char* name);
+
+// Actions of `dtype` and `shape` (rows as for observations, but kAnyRows is not allowed), as a
+// c-contiguous array of exactly `dtype`: integers (any integer dtype, cast) >= 0 for int64;
+// integers or reals (cast) that are finite in `dtype` for the floating dtypes. TypeError for
+// another kind of value, ValueError naming the first bad entry. O(rows * action size).
+py::array actions(py::handle value, ActionDtype dtype, const Shape& shape, py::ssize_t rows, const char* name);
 
 // 1-D columns of `rows` entries. Integers (any integer dtype) for int64; integers or floats for
 // the floating columns; bools or integers for bool.
@@ -49,9 +59,7 @@ float finite_float32_scalar(py::handle value, const char* name);
 // True, False, numpy.bool_ (or a 0-d bool array), or the integers 0 and 1.
 bool bool_scalar(py::handle value, const char* name);
 
-// Column checks of add_batch: every action >= 0, every reward finite (ValueError naming the
-// first bad row). O(rows).
-void check_actions(const py::array_t<int64_t>& actions, const char* name);
+// Column check of add_batch: every reward finite (ValueError naming the first bad row). O(rows).
 void check_rewards(const py::array_t<float>& rewards, const char* name);
 
 }  // namespace replaycore::bindings

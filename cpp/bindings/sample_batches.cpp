@@ -30,22 +30,8 @@ PyObject* builtin_descr(int type_num) {
   return descr;
 }
 
-bool is_frame(int field) { return field == 0 || field == 3; }  // obs, next_obs: (rows, *obs_shape)
-
-int field_type(int field, ObsDtype dtype) {
-  switch (field) {
-    case 0:
-    case 3:
-      return numpy_type_num(dtype);
-    case 1:
-    case 6:
-      return py::detail::npy_format_descriptor<int64_t>::value;
-    case 4:
-      return py::detail::npy_format_descriptor<bool>::value;
-    default:
-      return py::detail::npy_format_descriptor<float>::value;  // reward, weight, discount
-  }
-}
+// Field order: Batch's (obs, action, reward, next_obs, terminated, weight, index, discount).
+constexpr int kObs = 0, kAction = 1, kReward = 2, kNextObs = 3, kTerminated = 4, kWeight = 5, kIndex = 6, kDiscount = 7;
 
 bool has_weak_references(PyObject* object) {
   const Py_ssize_t offset = Py_TYPE(object)->tp_weaklistoffset;
@@ -64,20 +50,42 @@ void register_batch_type(const py::type& type) {
   batch_type = object;
 }
 
-SampleBatches::SampleBatches(ObsDtype dtype, const Shape& obs_shape) : dtype_(dtype) {
-  frame_dims_.push_back(0);
-  frame_dims_.insert(frame_dims_.end(), obs_shape.begin(), obs_shape.end());
+SampleBatches::SampleBatches(ObsDtype dtype, const Shape& obs_shape, ActionDtype action_dtype,
+                             const Shape& action_shape) {
+  for (int i = 0; i < kBatchFields; ++i) {
+    const size_t field = static_cast<size_t>(i);
+    dims_[field] = Shape{0};
+    const Shape* row_shape = i == kObs || i == kNextObs ? &obs_shape : i == kAction ? &action_shape : nullptr;
+    if (row_shape) dims_[field].insert(dims_[field].end(), row_shape->begin(), row_shape->end());
+    switch (i) {
+      case kObs:
+      case kNextObs:
+        types_[field] = numpy_type_num(dtype);
+        break;
+      case kAction:
+        types_[field] = numpy_type_num(action_dtype);
+        break;
+      case kTerminated:
+        types_[field] = py::detail::npy_format_descriptor<bool>::value;
+        break;
+      case kIndex:
+        types_[field] = py::detail::npy_format_descriptor<int64_t>::value;
+        break;
+      default:  // kReward, kWeight, kDiscount
+        types_[field] = py::detail::npy_format_descriptor<float>::value;
+    }
+    descriptors_[field] = builtin_descr(types_[field]);
+  }
   frame_bytes_ = itemsize(dtype);
   for (const py::ssize_t dim : obs_shape) frame_bytes_ *= static_cast<size_t>(dim);
-  for (int i = 0; i < kBatchFields; ++i) descriptors_[static_cast<size_t>(i)] = builtin_descr(field_type(i, dtype_));
 }
 
 py::object SampleBatches::make(py::ssize_t rows) const {
-  Shape dims = frame_dims_;
-  dims[0] = rows;
   py::array fields[kBatchFields];
-  for (int i = 0; i < kBatchFields; ++i) {
-    fields[i] = empty_array(field_type(i, dtype_), is_frame(i) ? static_cast<int>(dims.size()) : 1, dims.data());
+  for (size_t i = 0; i < kBatchFields; ++i) {
+    Shape dims = dims_[i];
+    dims[0] = rows;
+    fields[i] = empty_array(types_[i], static_cast<int>(dims.size()), dims.data());
   }
   return make_batch(fields);
 }
@@ -99,10 +107,10 @@ bool SampleBatches::reusable(PyObject* batch, py::ssize_t rows) const {
     const auto* array = py::detail::array_proxy(field);
     if ((array->flags & kFresh) != kFresh || array->base != nullptr) return false;
     if (array->descr != descriptors_[static_cast<size_t>(i)]) return false;
-    const size_t nd = is_frame(i) ? frame_dims_.size() : 1;
-    if (static_cast<size_t>(array->nd) != nd || array->dimensions[0] != rows) return false;
-    for (size_t d = 1; d < nd; ++d) {
-      if (array->dimensions[d] != frame_dims_[d]) return false;
+    const Shape& dims = dims_[static_cast<size_t>(i)];
+    if (static_cast<size_t>(array->nd) != dims.size() || array->dimensions[0] != rows) return false;
+    for (size_t d = 1; d < dims.size(); ++d) {
+      if (array->dimensions[d] != dims[d]) return false;
     }
   }
   return true;
@@ -125,14 +133,14 @@ py::object SampleBatches::take(py::ssize_t rows, SampleOutput& out) {
     }
   }
   auto data = [&](int field) -> void* { return py::detail::array_proxy(PyTuple_GET_ITEM(batch.ptr(), field))->data; };
-  out.obs = static_cast<uint8_t*>(data(0));
-  out.actions = static_cast<int64_t*>(data(1));
-  out.rewards = static_cast<float*>(data(2));
-  out.next_obs = static_cast<uint8_t*>(data(3));
-  out.terminated = static_cast<bool*>(data(4));
-  out.weights = static_cast<float*>(data(5));
-  out.indices = static_cast<uint64_t*>(data(6));
-  out.discounts = static_cast<float*>(data(7));
+  out.obs = static_cast<uint8_t*>(data(kObs));
+  out.actions = static_cast<uint8_t*>(data(kAction));
+  out.rewards = static_cast<float*>(data(kReward));
+  out.next_obs = static_cast<uint8_t*>(data(kNextObs));
+  out.terminated = static_cast<bool*>(data(kTerminated));
+  out.weights = static_cast<float*>(data(kWeight));
+  out.indices = static_cast<uint64_t*>(data(kIndex));
+  out.discounts = static_cast<float*>(data(kDiscount));
   return batch;
 }
 

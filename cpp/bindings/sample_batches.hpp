@@ -31,7 +31,7 @@ class SampleBatches {
  public:
   static constexpr size_t kMaxCachedBytes = size_t{1} << 22;
 
-  SampleBatches(ObsDtype dtype, const Shape& obs_shape);
+  SampleBatches(ObsDtype dtype, const Shape& obs_shape, ActionDtype action_dtype, const Shape& action_shape);
 
   // A batch of `rows` rows (recycled or new) and the core's output pointers into it.
   py::object take(py::ssize_t rows, SampleOutput& out);
@@ -40,8 +40,8 @@ class SampleBatches {
   bool reusable(PyObject* batch, py::ssize_t rows) const;
   py::object make(py::ssize_t rows) const;
 
-  ObsDtype dtype_;
-  Shape frame_dims_;  // (rows, *obs_shape); rows is set per call
+  std::array<int, kBatchFields> types_;     // each field's numpy type number
+  std::array<Shape, kBatchFields> dims_;    // each field's (rows, *row shape); rows is set per call
   size_t frame_bytes_;
   std::array<PyObject*, kBatchFields> descriptors_;  // each field's numpy descriptor singleton (lives as long as numpy)
   std::array<py::object, 2> recent_;

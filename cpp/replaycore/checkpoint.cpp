@@ -3,11 +3,16 @@
 //   config | encoder (EncoderTag, then its settings) | RNG state | largest priority (1 without
 //   priorities) | per-slot replay counters | ring | each index part's state, in parts_ order
 //   (state index; then the sampler's parts: PER's priorities, TER's graph, terminal set and sweep)
-//   | n-step options (n_step, gamma), only when they differ from the defaults
-// The largest priority sits before the ring because format version 2 put it there. The n-step
-// options come last, after what format version 2 holds, and a file that ends before them means
-// the defaults (n_step 1, gamma 0.99): so the version stays 2, files written before the options
-// existed load unchanged, and a buffer with the default options writes the same bytes as then.
+//   | n-step options (n_step, gamma), when they or the actions differ from the defaults
+//   | action spec (shape, dtype) and the ring's side column of wide actions, when the actions
+//     differ from the default (a scalar int64)
+// The largest priority sits before the ring because format version 2 put it there. The
+// optional sections come last, after what format version 2 holds, in that order, and a file
+// that ends before one means its defaults (n_step 1, gamma 0.99; scalar int64 actions): so the
+// version stays 2, files written before the options existed load unchanged, and a buffer with
+// the default options writes the same bytes as then. The ring is built with the default action
+// size and learns the real one from the last section (its records hold the small actions
+// already; the side column, the wide ones).
 #include <memory>
 
 #include "exact_hash.hpp"
@@ -88,9 +93,15 @@ void ReplayBuffer::save_payload(Writer& out) const {
   ring_.save(out);
   for (const IndexPart* part : parts_) part->save(out);
   const ReplayConfig defaults;
-  if (config_.n_step != defaults.n_step || config_.gamma != defaults.gamma) {
+  const bool actions = !default_actions(config_);
+  if (actions || config_.n_step != defaults.n_step || config_.gamma != defaults.gamma) {
     out.value(config_.n_step);
     out.value(config_.gamma);
+  }
+  if (actions) {
+    out.vector(config_.action_shape);
+    out.value(static_cast<uint8_t>(config_.action_dtype));
+    ring_.save_wide_actions(out);
   }
 }
 
@@ -105,6 +116,20 @@ void ReplayBuffer::load_state(Reader& in) {
     config_.n_step = in.value<int64_t>();
     config_.gamma = in.value<double>();
     check_n_step(config_.n_step, config_.gamma, config_.capacity);
+  }
+  if (!in.at_end()) {
+    config_.action_shape = in.vector<int64_t>();
+    const uint8_t dtype = in.value<uint8_t>();
+    if (dtype > static_cast<uint8_t>(ActionDtype::float64)) Reader::fail("unknown action dtype");
+    config_.action_dtype = static_cast<ActionDtype>(dtype);
+    if (default_actions(config_)) Reader::fail("the action section holds the default actions");
+    try {
+      check_actions(config_);
+    } catch (const std::invalid_argument& error) {
+      Reader::fail(error.what());
+    }
+    ring_.set_action_bytes(action_bytes(config_));
+    ring_.load_wide_actions(in);
   }
   in.expect_end();
 }

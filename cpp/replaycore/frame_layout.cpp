@@ -87,7 +87,7 @@ void FrameLayout::after_append(const RingPositions& at) const {
 }
 
 void FrameLayout::gather(const RingPositions& at, const uint64_t* indices, int64_t count, uint8_t* obs,
-                         uint8_t* next_obs, int64_t* actions, float* rewards, bool* terminated, bool* truncated) const {
+                         uint8_t* next_obs, uint8_t* actions, size_t action_bytes, float* rewards, bool* terminated, bool* truncated) const {
   const size_t bytes = static_cast<size_t>(frame_bytes_);
   // Random indices miss the cache: in chunks, first request every line a chunk needs (records,
   // obs frames, and the provisional next_obs frames (index + num_envs) % F that hold next_obs
@@ -117,7 +117,7 @@ void FrameLayout::gather(const RingPositions& at, const uint64_t* indices, int64
       const size_t row = static_cast<size_t>(start + i);
       if (obs) std::memcpy(obs + row * bytes, obs_at[i], bytes);
       if (next_obs) std::memcpy(next_obs + row * bytes, next_at[i], bytes);
-      copy_scalars(*records[i], row, actions, rewards, terminated, truncated);
+      copy_scalars(*records[i], row, actions, action_bytes, rewards, terminated, truncated);
     }
   }
 }

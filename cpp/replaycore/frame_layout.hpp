@@ -49,7 +49,7 @@ class FrameLayout {
   // After an append: requests the line the next append's eviction reads and overwrites.
   void after_append(const RingPositions& at) const;
   void gather(const RingPositions& at, const uint64_t* indices, int64_t count, uint8_t* obs, uint8_t* next_obs,
-              int64_t* actions, float* rewards, bool* terminated, bool* truncated) const;
+              uint8_t* actions, size_t action_bytes, float* rewards, bool* terminated, bool* truncated) const;
   // The first lines gather() reads for the slot: its record and the first line of its obs and
   // provisional next_obs frames (the gather requests the rest: requesting whole frames from a
   // draw's hook fills the line-fill buffers while the batch's other draws still read).

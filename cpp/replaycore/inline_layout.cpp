@@ -27,7 +27,7 @@ TransitionRecord& InlineLayout::append(int64_t slot, const uint8_t* obs, const u
 }
 
 void InlineLayout::gather(const RingPositions& at, const uint64_t* indices, int64_t count, uint8_t* obs,
-                          uint8_t* next_obs, int64_t* actions, float* rewards, bool* terminated,
+                          uint8_t* next_obs, uint8_t* actions, size_t action_bytes, float* rewards, bool* terminated,
                           bool* truncated) const {
   // One line per transition: request a chunk's lines, then copy.
   const size_t bytes = static_cast<size_t>(frame_bytes_);
@@ -42,7 +42,7 @@ void InlineLayout::gather(const RingPositions& at, const uint64_t* indices, int6
       const size_t row = static_cast<size_t>(start + i);
       if (obs) std::memcpy(obs + row * bytes, lines[i]->obs, bytes);
       if (next_obs) std::memcpy(next_obs + row * bytes, lines[i]->next_obs, bytes);
-      copy_scalars(lines[i]->record, row, actions, rewards, terminated, truncated);
+      copy_scalars(lines[i]->record, row, actions, action_bytes, rewards, terminated, truncated);
     }
   }
 }

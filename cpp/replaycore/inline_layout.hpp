@@ -31,7 +31,7 @@ class InlineLayout {
   // record (the caller fills the scalars).
   TransitionRecord& append(int64_t slot, const uint8_t* obs, const uint8_t* next_obs);
   void gather(const RingPositions& at, const uint64_t* indices, int64_t count, uint8_t* obs, uint8_t* next_obs,
-              int64_t* actions, float* rewards, bool* terminated, bool* truncated) const;
+              uint8_t* actions, size_t action_bytes, float* rewards, bool* terminated, bool* truncated) const;
   // A record drawn at random from a large ring is read once by this sample: requested without
   // a place in the outer caches.
   void prefetch_slot(int64_t slot) const;

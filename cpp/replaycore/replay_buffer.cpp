@@ -26,7 +26,7 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEnco
       spec_(sampler_spec(config.sampler)),
       encoder_(std::move(encoder)),
       frame_bytes_(element_count(config.obs_shape) * static_cast<int64_t>(itemsize(config.dtype))),
-      ring_(config.capacity, frame_bytes_, config.num_envs),
+      ring_(config.capacity, frame_bytes_, config.num_envs, action_bytes(config)),
       rng_(config.seed) {
   if (encoder_) {
     encoder_->bind_features(element_count(config.obs_shape));
@@ -42,7 +42,7 @@ int64_t ReplayBuffer::size() const {
   return ring_.size();
 }
 
-void ReplayBuffer::add(int64_t count, const uint8_t* obs, const uint8_t* next_obs, const int64_t* actions,
+void ReplayBuffer::add(int64_t count, const uint8_t* obs, const uint8_t* next_obs, const uint8_t* actions,
                        const float* rewards, const bool* terminated, const bool* truncated) {
   if (count <= 0) return;
   Lock lock(mutex_);
@@ -52,12 +52,14 @@ void ReplayBuffer::add(int64_t count, const uint8_t* obs, const uint8_t* next_ob
   if (encoder_) encoder_->encode(obs, config_.dtype, count, key_scratch_.data());  // the whole batch in one call
   if (spec_.needs_next_state_keys) encoder_->encode(next_obs, config_.dtype, count, next_key_scratch_.data());
   const size_t bytes = static_cast<size_t>(frame_bytes_);
+  const size_t action_bytes = static_cast<size_t>(ring_.action_bytes());
   for (size_t i = 0; i < n; ++i) {
     if (ring_.full()) {
       const int64_t oldest = ring_.oldest_slot();
       for (IndexPart* part : parts_) part->evict(oldest);
     }
-    const uint64_t index = ring_.append(obs + i * bytes, next_obs + i * bytes, actions[i], rewards[i], terminated[i],
+    const uint64_t index = ring_.append(obs + i * bytes, next_obs + i * bytes, actions + i * action_bytes, rewards[i],
+                                        terminated[i],
                                         truncated ? truncated[i] : false);
     const int64_t slot = ring_.live_slot(index);
     ring_.reset_replays(slot);
@@ -90,7 +92,7 @@ void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
   for (int64_t i = 0; i < count; ++i) ring_.count_replay(slot_scratch_[static_cast<size_t>(i)]);
 }
 
-void ReplayBuffer::read(int64_t count, const uint64_t* indices, uint8_t* obs, uint8_t* next_obs, int64_t* actions,
+void ReplayBuffer::read(int64_t count, const uint64_t* indices, uint8_t* obs, uint8_t* next_obs, uint8_t* actions,
                         float* rewards, bool* terminated, bool* truncated) const {
   Lock lock(mutex_);
   check_live(count, indices);

@@ -35,7 +35,7 @@ struct SampleOutput {
   float* weights = nullptr;
   uint8_t* obs = nullptr;
   uint8_t* next_obs = nullptr;
-  int64_t* actions = nullptr;
+  uint8_t* actions = nullptr;  // rows of action_bytes(config)
   float* rewards = nullptr;
   bool* terminated = nullptr;
   float* discounts = nullptr;  // gamma^m: the bootstrap's discount (n_step.hpp)
@@ -54,8 +54,9 @@ class ReplayBuffer {
   int64_t frame_bytes() const { return frame_bytes_; }
 
   // Adds `count` transitions in order. Inputs are c-contiguous: obs and next_obs hold `count`
-  // frames; truncated may be null (all false). O(count * (frame bytes + encoding)).
-  void add(int64_t count, const uint8_t* obs, const uint8_t* next_obs, const int64_t* actions, const float* rewards,
+  // frames, actions `count` actions of action_bytes(config) (the bindings check their values);
+  // truncated may be null (all false). O(count * (frame bytes + encoding)).
+  void add(int64_t count, const uint8_t* obs, const uint8_t* next_obs, const uint8_t* actions, const float* rewards,
            const bool* terminated, const bool* truncated);
 
   // Draws `count` >= 1 transitions, gathers them into `out` and records their replays.
@@ -66,7 +67,7 @@ class ReplayBuffer {
   void sample(int64_t count, const SampleOutput& out);
 
   // Copies live transitions by index (any output may be null); throws for an index not live.
-  void read(int64_t count, const uint64_t* indices, uint8_t* obs, uint8_t* next_obs, int64_t* actions, float* rewards,
+  void read(int64_t count, const uint64_t* indices, uint8_t* obs, uint8_t* next_obs, uint8_t* actions, float* rewards,
             bool* terminated, bool* truncated) const;
 
   // p_i = |td_i| + eps for each index. Checks every entry first (live index, finite error) and throws

@@ -16,7 +16,47 @@ std::string number(double value) {
   std::snprintf(text, sizeof text, "%.6g", value);
   return text;
 }
+
+std::string shape_str(const std::vector<int64_t>& shape) {
+  std::string out = "(";
+  for (size_t i = 0; i < shape.size(); ++i) out += (i ? ", " : "") + std::to_string(shape[i]);
+  return out + (shape.size() == 1 ? ",)" : ")");
+}
+
+// An action is small (a record holds up to 8 bytes of it, a side column the rest): the bound
+// keeps a typo from reserving capacity times a huge action.
+constexpr int64_t kMaxActionBytes = int64_t{1} << 16;
 }  // namespace
+
+int64_t action_bytes(const ReplayConfig& config) {
+  int64_t bytes = static_cast<int64_t>(itemsize(config.action_dtype));
+  for (const int64_t dim : config.action_shape) bytes *= dim;
+  return bytes;
+}
+
+bool default_actions(const ReplayConfig& config) {
+  return config.action_shape.empty() && config.action_dtype == ActionDtype::int64;
+}
+
+void check_actions(const ReplayConfig& c) {
+  int64_t elements = 1;
+  for (const int64_t dim : c.action_shape) {
+    if (dim <= 0 || dim > kMaxActionBytes) {
+      throw std::invalid_argument("action_shape: expected () or positive dimensions, got " + shape_str(c.action_shape));
+    }
+    elements *= dim;
+    if (elements * static_cast<int64_t>(itemsize(c.action_dtype)) > kMaxActionBytes) {
+      throw std::invalid_argument("action_shape: expected at most " + std::to_string(kMaxActionBytes) +
+                                  " bytes per action, got " + shape_str(c.action_shape) + " of " +
+                                  dtype_name(c.action_dtype));
+    }
+  }
+  if (c.sampler == SamplerKind::uniform_state_action && !is_integer(c.action_dtype)) {
+    throw std::invalid_argument(std::string("action_dtype: uniform state-action replay (usar) keys (state, action) "
+                                            "pairs and needs integer actions, got ") +
+                                dtype_name(c.action_dtype) + "; for continuous actions use uniform state replay (usr)");
+  }
+}
 
 void check_beta(double beta) {
   if (!(beta >= 0.0) || !std::isfinite(beta)) {
@@ -40,9 +80,7 @@ void check_config(const ReplayConfig& c, bool has_encoder) {
     fail("capacity: expected an integer in [1, " + std::to_string(TransitionRing::kMaxCapacity) +
          "] (frame references are 32-bit), got " + std::to_string(c.capacity));
   }
-  std::string shape = "(";
-  for (size_t i = 0; i < c.obs_shape.size(); ++i) shape += (i ? ", " : "") + std::to_string(c.obs_shape[i]);
-  shape += c.obs_shape.size() == 1 ? ",)" : ")";
+  const std::string shape = shape_str(c.obs_shape);
   if (c.obs_shape.empty()) fail("obs_shape: expected at least one dimension, got ()");
   for (const int64_t dim : c.obs_shape) {
     if (dim <= 0) fail("obs_shape: expected positive dimensions, got " + shape);
@@ -63,6 +101,7 @@ void check_config(const ReplayConfig& c, bool has_encoder) {
     fail("max_predecessors: expected an integer >= 1, got " + std::to_string(c.max_predecessors));
   }
   check_n_step(c.n_step, c.gamma, c.capacity);
+  check_actions(c);
   const SamplerSpec& spec = sampler_spec(c.sampler);
   if (spec.needs_state_keys && !has_encoder) {
     fail(std::string("sampler '") + spec.name + "' draws by state key and needs a state encoder");

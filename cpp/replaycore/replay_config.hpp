@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "action_dtype.hpp"
 #include "obs_dtype.hpp"
 
 namespace replaycore {
@@ -26,6 +27,10 @@ struct ReplayConfig {
   int64_t capacity = 0;
   std::vector<int64_t> obs_shape;  // one observation; its product is the element count
   ObsDtype dtype = ObsDtype::uint8;
+  // One action: () is a scalar. int64 scalars are discrete actions; vectors serve
+  // multi-discrete (int64) and continuous (float32, float64) spaces.
+  std::vector<int64_t> action_shape;
+  ActionDtype action_dtype = ActionDtype::int64;
   int64_t num_envs = 1;  // interleaved streams, for observation sharing
   uint64_t seed = 0;
   // PER, PSR, and TER's mixed part when mix_with == prioritized (Schaul et al., 2016, Table 3:
@@ -45,6 +50,11 @@ struct ReplayConfig {
   double gamma = 0.99;
 };
 
+// Bytes of one action.
+int64_t action_bytes(const ReplayConfig& config);
+// Whether the action spec is the default one (a scalar int64), which checkpoints do not write.
+bool default_actions(const ReplayConfig& config);
+
 // Throws std::invalid_argument, naming the option, what was expected and what was given, for
 // any option out of range. `has_encoder`: whether the buffer gets a state encoder.
 void check_config(const ReplayConfig& config, bool has_encoder);
@@ -52,5 +62,7 @@ void check_config(const ReplayConfig& config, bool has_encoder);
 void check_n_step(int64_t n_step, double gamma, int64_t capacity);
 // The importance-weight exponent, which a buffer's set_beta changes after construction.
 void check_beta(double beta);
+// The action spec (shape, dtype) against the sampler, which a checkpoint's reader checks too.
+void check_actions(const ReplayConfig& config);
 
 }  // namespace replaycore

@@ -20,13 +20,13 @@ class StateIndex final : public IndexPart {
         states_(ring.capacity(), KeyIndex::Removal::oldest_first),
         state_actions_(ring.capacity(), KeyIndex::Removal::oldest_first) {}
 
-  static uint64_t state_action_key(uint64_t state_key, int64_t action) {
-    return hash_combine(state_key, static_cast<uint64_t>(action));
+  static uint64_t state_action_key(uint64_t state_key, uint64_t action_key) {
+    return hash_combine(state_key, action_key);
   }
 
   void insert(const NewTransition& t) override {
     states_.insert(t.slot, t.state_key);
-    state_actions_.insert(t.slot, state_action_key(t.state_key, ring_.action(t.slot)));
+    state_actions_.insert(t.slot, state_action_key(t.state_key, ring_.action_key(t.slot)));
   }
   void evict(int64_t slot) override {
     const int64_t replays = ring_.replays(slot);  // the key buckets keep what it was replayed

@@ -3,12 +3,15 @@
 // transition reads them with its observation instead of one line per column. Both storage
 // layouts (inline_layout.hpp, frame_layout.hpp) keep one record per live transition.
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <new>
 
 namespace replaycore {
 
 struct TransitionRecord {
+  // The action's bytes, zero-padded, when it has at most kRecordActionBytes (a discrete action,
+  // a small vector); larger actions live in the ring's side column and this stays 0.
   int64_t action = 0;
   double priority = 0.0;   // PER's raw p, kept here by the priority part (unused by other samplers)
   int32_t next_frame = 0;  // frame layout: where next_obs lives (< F: ring frame; >= F: F + pool frame)
@@ -19,10 +22,19 @@ struct TransitionRecord {
 };
 static_assert(sizeof(TransitionRecord) == 32, "one record is 32 bytes");
 
-// A gathered row's scalar fields (any output may be null).
-inline void copy_scalars(const TransitionRecord& record, size_t row, int64_t* actions, float* rewards, bool* terminated,
-                         bool* truncated) {
-  if (actions) actions[row] = record.action;
+constexpr size_t kRecordActionBytes = sizeof(TransitionRecord::action);
+
+// A gathered row's scalar fields (any output may be null). `actions` rows are `action_bytes`
+// (at most kRecordActionBytes) apart.
+inline void copy_scalars(const TransitionRecord& record, size_t row, uint8_t* actions, size_t action_bytes,
+                         float* rewards, bool* terminated, bool* truncated) {
+  if (actions) {
+    if (action_bytes == kRecordActionBytes) {  // the common case, as one 8-byte store
+      std::memcpy(actions + row * kRecordActionBytes, &record.action, kRecordActionBytes);
+    } else {
+      std::memcpy(actions + row * action_bytes, &record.action, action_bytes);
+    }
+  }
   if (rewards) rewards[row] = record.reward;
   if (terminated) terminated[row] = record.terminated != 0;
   if (truncated) truncated[row] = record.truncated != 0;

@@ -4,8 +4,8 @@
 
 namespace replaycore {
 
-TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs)
-    : at_(capacity, num_envs), frame_bytes_(frame_bytes), inline_(frame_bytes <= kInlineFrameBytes) {
+TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs, int64_t action_bytes)
+    : at_(capacity, num_envs), frame_bytes_(frame_bytes), action_bytes_(0), inline_(frame_bytes <= kInlineFrameBytes) {
   if (capacity <= 0) throw std::invalid_argument("capacity must be positive");
   if (frame_bytes <= 0) throw std::invalid_argument("observations must have at least one byte");
   if (num_envs <= 0 || num_envs > capacity) throw std::invalid_argument("num_envs must be in [1, capacity]");
@@ -15,16 +15,30 @@ TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t nu
   } else {
     frame_layout_ = FrameLayout(at_.num_frames, frame_bytes);
   }
+  set_action_bytes(action_bytes);
 }
 
-uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, int64_t action, float reward,
+void TransitionRing::set_action_bytes(int64_t action_bytes) {
+  if (action_bytes <= 0) throw std::invalid_argument("actions must have at least one byte");
+  action_bytes_ = action_bytes;
+  wide_actions_.assign(wide_actions() ? static_cast<size_t>(at_.capacity * action_bytes) : 0, 0);
+}
+
+uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, const uint8_t* action, float reward,
                                 bool terminated, bool truncated) {
   const uint64_t index = at_.total;
+  const int64_t slot = at_.next_slot();
   // The layout stores the observations and gives the new transition's record; the owner sets
   // its counter and priority.
   TransitionRecord& written =
-      inline_ ? inline_layout_.append(at_.next_slot(), obs, next_obs) : frame_layout_.append(at_, obs, next_obs);
-  written.action = action;
+      inline_ ? inline_layout_.append(slot, obs, next_obs) : frame_layout_.append(at_, obs, next_obs);
+  const size_t action_bytes = static_cast<size_t>(action_bytes_);
+  written.action = 0;
+  if (wide_actions()) {
+    std::memcpy(wide_actions_.data() + static_cast<size_t>(slot) * action_bytes, action, action_bytes);
+  } else {
+    std::memcpy(&written.action, action, action_bytes);
+  }
   written.reward = reward;
   written.terminated = terminated ? 1 : 0;
   written.truncated = truncated ? 1 : 0;
@@ -117,6 +131,19 @@ void TransitionRing::save(Writer& out) const {
       out.bytes(frame_layout_.frame(record(slot).next_frame), bytes);
     }
   }
+}
+
+void TransitionRing::save_wide_actions(Writer& out) const {
+  out.value<uint64_t>(wide_actions() ? static_cast<uint64_t>(at_.size * action_bytes_) : 0);
+  if (wide_actions()) out.bytes(wide_actions_.data(), static_cast<size_t>(at_.size * action_bytes_));
+}
+
+void TransitionRing::load_wide_actions(Reader& in) {
+  const uint64_t bytes = in.value<uint64_t>();
+  if (bytes != (wide_actions() ? static_cast<uint64_t>(at_.size * action_bytes_) : 0)) {
+    Reader::fail("the actions do not match the buffer's size and action shape");
+  }
+  if (bytes > 0) in.bytes(wide_actions_.data(), static_cast<size_t>(bytes));
 }
 
 void TransitionRing::load(Reader& in) {

@@ -3,6 +3,9 @@
 // truncated). Appending to a full ring evicts the oldest transition. Positions (indices, slots,
 // frames) are in ring_positions.hpp.
 //
+// Actions are opaque bytes of a fixed size: up to kRecordActionBytes in the transition's record
+// (a discrete action is read with the record's line), larger ones in a side column by slot.
+//
 // Storage: one of two layouts, chosen by the observation size, behind this one interface:
 //   InlineLayout (inline_layout.hpp), observations of at most 16 bytes: one 64-byte line per
 //     transition holds its record, obs and next_obs (a sample reads one random line);
@@ -13,10 +16,12 @@
 // layout's format whichever layout a ring has, so they do not depend on it.
 // append and gather of one transition: O(frame bytes).
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <vector>
 
 #include "frame_layout.hpp"
+#include "hashing.hpp"
 #include "inline_layout.hpp"
 #include "ring_positions.hpp"
 #include "serialization.hpp"
@@ -30,12 +35,17 @@ class TransitionRing {
   static constexpr int64_t kMaxCapacity = int64_t{1} << 29;
   static constexpr int64_t kInlineFrameBytes = InlineLayout::kBytes;
 
-  TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs);
+  TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs,
+                 int64_t action_bytes = static_cast<int64_t>(kRecordActionBytes));
 
   int64_t capacity() const { return at_.capacity; }
   int64_t size() const { return at_.size; }
   int64_t frame_bytes() const { return frame_bytes_; }
   int64_t num_envs() const { return at_.num_envs; }
+  int64_t action_bytes() const { return action_bytes_; }
+  // A checkpoint's reader learns the action size after the ring's records: it sets it then,
+  // before load_wide_actions.
+  void set_action_bytes(int64_t action_bytes);
   bool inline_frames() const { return inline_; }
   bool full() const { return at_.full(); }
   uint64_t total_added() const { return at_.total; }
@@ -48,18 +58,26 @@ class TransitionRing {
   // The live index held in `slot` (requires slot < size()).
   uint64_t index_of_slot(int64_t slot) const { return at_.index_of_slot(slot); }
 
-  // Appends one transition and returns its index.
-  uint64_t append(const uint8_t* obs, const uint8_t* next_obs, int64_t action, float reward, bool terminated,
+  // Appends one transition (`action`: action_bytes() bytes) and returns its index.
+  uint64_t append(const uint8_t* obs, const uint8_t* next_obs, const uint8_t* action, float reward, bool terminated,
                   bool truncated);
 
   // Copies the given live transitions into c-contiguous outputs (any pointer may be null).
   // O(count * frame bytes); the cache misses of a chunk of indices are overlapped by prefetching.
-  void gather(const uint64_t* indices, int64_t count, uint8_t* obs, uint8_t* next_obs, int64_t* actions, float* rewards,
+  // `actions` rows are action_bytes() apart.
+  void gather(const uint64_t* indices, int64_t count, uint8_t* obs, uint8_t* next_obs, uint8_t* actions, float* rewards,
               bool* terminated, bool* truncated) const {
+    uint8_t* record_actions = wide_actions() ? nullptr : actions;
+    const size_t bytes = static_cast<size_t>(action_bytes_);
     if (inline_) {
-      inline_layout_.gather(at_, indices, count, obs, next_obs, actions, rewards, terminated, truncated);
+      inline_layout_.gather(at_, indices, count, obs, next_obs, record_actions, bytes, rewards, terminated, truncated);
     } else {
-      frame_layout_.gather(at_, indices, count, obs, next_obs, actions, rewards, terminated, truncated);
+      frame_layout_.gather(at_, indices, count, obs, next_obs, record_actions, bytes, rewards, terminated, truncated);
+    }
+    if (wide_actions() && actions) {
+      for (int64_t i = 0; i < count; ++i) {
+        std::memcpy(actions + static_cast<size_t>(i) * bytes, wide_action(at_.live_slot(indices[i])), bytes);
+      }
     }
   }
 
@@ -82,7 +100,12 @@ class TransitionRing {
     return inline_ ? inline_layout_.record(at_.live_slot(index)) : frame_layout_.record_of(at_, index);
   }
 
-  int64_t action(int64_t slot) const { return record(slot).action; }
+  // The slot's action as a 64-bit key: its bytes when they fit the record (distinct actions,
+  // distinct keys), else a hash of them.
+  uint64_t action_key(int64_t slot) const {
+    return wide_actions() ? hash_bytes(wide_action(slot), static_cast<size_t>(action_bytes_), 0)
+                          : static_cast<uint64_t>(record(slot).action);
+  }
   float reward(int64_t slot) const { return record(slot).reward; }
   bool terminated(int64_t slot) const { return record(slot).terminated != 0; }
   bool truncated(int64_t slot) const { return record(slot).truncated != 0; }
@@ -112,6 +135,9 @@ class TransitionRing {
   // references and pool (save) or frames (load) temporarily.
   void save(Writer& out) const;
   void load(Reader& in);  // requires the same capacity, frame size and num_envs
+  // The side column of actions larger than a record holds (live slots only); nothing for others.
+  void save_wide_actions(Writer& out) const;
+  void load_wide_actions(Reader& in);
 
   // Frames in the overflow pool that live transitions use (episode ends, resets); 0 inline.
   int64_t pooled_frames() const { return inline_ ? 0 : frame_layout_.pooled_frames(); }
@@ -131,9 +157,13 @@ class TransitionRing {
   }
   template <typename T, typename Field>
   void write_column(Writer& out, Field field) const;
+  bool wide_actions() const { return action_bytes_ > static_cast<int64_t>(kRecordActionBytes); }
+  const uint8_t* wide_action(int64_t slot) const { return wide_actions_.data() + slot * action_bytes_; }
 
   RingPositions at_;
   int64_t frame_bytes_;
+  int64_t action_bytes_;
+  std::vector<uint8_t> wide_actions_;  // capacity * action_bytes_ when wide_actions(), else empty
   bool inline_;
   InlineLayout inline_layout_;  // empty unless inline_
   FrameLayout frame_layout_;    // empty if inline_

@@ -34,6 +34,8 @@ using namespace replaycore;
   } while (0)
 
 namespace {
+// The action bytes of a ring append that does not care about actions (8 zero bytes).
+const uint8_t kNoAction[8] = {};
 
 void test_key_index_stays_exact_under_random_churn() {
   Rng rng(1);
@@ -245,7 +247,7 @@ void test_buffer_round_trip(SamplerKind sampler, int64_t obs_bytes) {
     const int64_t action = static_cast<int64_t>(rng.below(3));
     const float reward = 0.0f;
     const bool truncated = false;
-    buffer->add(1, obs.data(), next.data(), &action, &reward, &terminated, &truncated);
+    buffer->add(1, obs.data(), next.data(), reinterpret_cast<const uint8_t*>(&action), &reward, &terminated, &truncated);
     obs = terminated ? std::vector<uint8_t>(bytes_per_obs, 9) : next;
     if (t % 7 == 0) {
       std::vector<uint64_t> indices(16);
@@ -305,8 +307,8 @@ void test_n_step_windows_follow_their_stream() {
   TransitionRing ring(6, 4, 2);
   const uint8_t frame[4] = {1, 2, 3, 4};
   for (int step = 0; step < 5; ++step) {
-    ring.append(frame, frame, 0, static_cast<float>(step + 1), false, step == 2);
-    ring.append(frame, frame, 0, static_cast<float>(10 * (step + 1)), step == 1, false);
+    ring.append(frame, frame, kNoAction, static_cast<float>(step + 1), false, step == 2);
+    ring.append(frame, frame, kNoAction, static_cast<float>(10 * (step + 1)), step == 1, false);
   }
   // Live: indices 4..9 = stream 0 steps 2, 3, 4 and stream 1 steps 2, 3, 4.
   const uint64_t indices[6] = {4, 5, 6, 7, 8, 9};
@@ -334,7 +336,7 @@ void test_state_priorities_stay_exact_under_eviction() {
   std::vector<uint64_t> key_of_index;
   for (int t = 0; t < 5000; ++t) {
     if (ring.full()) part.evict(ring.oldest_slot());
-    const uint64_t index = ring.append(obs, obs, 0, 0.0f, false, false);
+    const uint64_t index = ring.append(obs, obs, kNoAction, 0.0f, false, false);
     const uint64_t key = 1 + rng.below(t < 2500 ? 12 : 40);
     key_of_index.push_back(key);
     part.insert(NewTransition{ring.live_slot(index), key, 0});

@@ -76,6 +76,8 @@ class ReplayCore(metaclass=_Pybind11Type):
         num_envs: _Int,
         seed: _Int,
         encoder: StateEncoder | None,
+        action_shape: Sequence[_Int] = (),
+        action_dtype: Any = "int64",
         alpha: _Float = 0.6,
         beta: _Float = 0.4,
         eps: _Float = 1e-06,
@@ -89,7 +91,7 @@ class ReplayCore(metaclass=_Pybind11Type):
     def add(
         self,
         obs: ArrayLike,
-        action: _Int,
+        action: _Int | ArrayLike,
         reward: _Float,
         next_obs: ArrayLike,
         terminated: bool,
@@ -133,6 +135,10 @@ class ReplayCore(metaclass=_Pybind11Type):
     @property
     def obs_dtype(self) -> np.dtype[Any]: ...
     @property
+    def action_shape(self) -> tuple[int, ...]: ...
+    @property
+    def action_dtype(self) -> np.dtype[Any]: ...
+    @property
     def beta(self) -> float: ...
     @beta.setter
     def beta(self, value: _Float) -> None: ...
@@ -164,6 +170,7 @@ class ReplayCore(metaclass=_Pybind11Type):
 # The option defaults (ReplayConfig in cpp/replaycore/replay_config.hpp); tests/test_options.py
 # checks the defaults of ReplayCore.__init__ above against it.
 DEFAULTS: dict[str, Any]
+ACTION_DEFAULTS: dict[str, Any]
 # Sampler name -> whether it draws by state key (the C++ table kSamplers, in its order).
 SAMPLERS: dict[str, bool]
 # TER's mixing samplers ("prioritized", "uniform").

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 OBS_DTYPES = (np.dtype(np.uint8), np.dtype(np.bool_), np.dtype(np.float32))
+ACTION_DTYPES = (np.dtype(np.int64), np.dtype(np.float32), np.dtype(np.float64))
 
 
 def integer(name: str, value: Any, minimum: int | None = None, bits: int = 64) -> int:
@@ -42,17 +43,26 @@ def real(name: str, value: Any) -> float:
     return float(value)
 
 
-def obs_shape(value: Any) -> tuple[int, ...]:
+def shape(name: str, value: Any) -> tuple[int, ...]:
+    """A shape: an integer or a sequence of integers (the core checks the dimensions' ranges)."""
     if isinstance(value, numbers.Integral) and not isinstance(value, bool):
         value = (value,)
     try:
-        shape = tuple(value)
+        dims = tuple(value)
     except TypeError:
-        raise TypeError(f"obs_shape: expected a tuple of positive integers, got {value!r}") from None
-    for dim in shape:
+        raise TypeError(f"{name}: expected a tuple of positive integers, got {value!r}") from None
+    for dim in dims:
         if isinstance(dim, bool) or not isinstance(dim, numbers.Integral):
-            raise TypeError(f"obs_shape: expected a tuple of positive integers, got {value!r}")
-    return tuple(int(d) for d in shape)  # the core checks that there is a dimension and each is positive
+            raise TypeError(f"{name}: expected a tuple of positive integers, got {value!r}")
+    return tuple(int(d) for d in dims)
+
+
+def obs_shape(value: Any) -> tuple[int, ...]:
+    return shape("obs_shape", value)  # the core checks that there is a dimension and each is positive
+
+
+def action_shape(value: Any) -> tuple[int, ...]:
+    return shape("action_shape", value)  # () is a scalar action
 
 
 def obs_dtype(value: Any) -> np.dtype:
@@ -62,6 +72,16 @@ def obs_dtype(value: Any) -> np.dtype:
         raise TypeError(f"obs_dtype: expected uint8, bool or float32, got {value!r}") from None
     if dtype not in OBS_DTYPES:
         raise TypeError(f"obs_dtype: expected uint8, bool or float32, got {dtype}")
+    return dtype
+
+
+def action_dtype(value: Any) -> np.dtype:
+    try:
+        dtype = np.dtype(value)
+    except TypeError:
+        raise TypeError(f"action_dtype: expected int64, float32 or float64, got {value!r}") from None
+    if dtype not in ACTION_DTYPES:
+        raise TypeError(f"action_dtype: expected int64, float32 or float64, got {dtype}")
     return dtype
 
 

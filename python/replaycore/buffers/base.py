@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 from replaycore import _validation as check
 from replaycore._extension import _core
 from replaycore.batch import Batch, Transitions
-from replaycore.buffers.options import DEFAULTS
+from replaycore.buffers.options import ACTION_DEFAULTS, DEFAULTS
 from replaycore.encoders import RandomProjection, StateEncoder
 from replaycore.torch_output import TorchBatch, batch_to_torch  # imports torch only when used
 
@@ -33,6 +33,12 @@ class ReplayBuffer:
         Shape of one observation.
     obs_dtype:
         ``np.uint8`` (default), ``np.bool_`` or ``np.float32``.
+    action_shape, action_dtype:
+        One action: ``()`` and ``np.int64`` (the defaults) for a discrete action; ``(d,)`` and
+        ``np.float32`` (or ``np.float64``) for continuous control; ``(d,)`` and ``np.int64`` for
+        a multi-discrete action. Integer actions are ``>= 0``; real ones finite. A sampled
+        ``Batch.action`` has shape ``(batch_size, *action_shape)``. USAR counts (state,
+        action) pairs and needs integer actions.
     seed:
         Seed of the sampling RNG (and of the default encoder); ``None`` draws one.
     num_envs:
@@ -65,6 +71,8 @@ class ReplayBuffer:
         seed: int | None = None,
         *,
         num_envs: int = 1,
+        action_shape: tuple[int, ...] | int = ACTION_DEFAULTS["action_shape"],
+        action_dtype: Any = ACTION_DEFAULTS["action_dtype"],
         encoder: StateEncoder | None = None,
         track_states: bool = True,
         n_step: int = DEFAULTS["n_step"],
@@ -75,6 +83,8 @@ class ReplayBuffer:
         capacity = check.integer("capacity", capacity)
         shape = check.obs_shape(obs_shape)
         dtype = check.obs_dtype(obs_dtype)
+        action_dims = check.action_shape(action_shape)
+        action_type = check.action_dtype(action_dtype)
         seed = check.seed(seed)
         num_envs = check.integer("num_envs", num_envs)
         n_step = check.integer("n_step", n_step)
@@ -99,6 +109,8 @@ class ReplayBuffer:
             num_envs=num_envs,
             seed=seed,
             encoder=encoder,
+            action_shape=list(action_dims),
+            action_dtype=action_type,
             n_step=n_step,
             gamma=gamma,
             **(_options or {}),  # options not given keep the core's defaults
@@ -108,14 +120,15 @@ class ReplayBuffer:
     def add(
         self,
         obs: ArrayLike,
-        action: int,
+        action: int | ArrayLike,
         reward: float,
         next_obs: ArrayLike,
         terminated: bool,
         truncated: bool = False,
     ) -> None:
         """Adds one transition. ``obs`` and ``next_obs`` must have ``obs_shape`` and ``obs_dtype``;
-        ``action`` is an integer >= 0, ``reward`` a finite real number, ``terminated`` and
+        ``action`` is an integer >= 0 (or, with an ``action_shape``, an array of that shape:
+        integers >= 0, or finite reals for a floating ``action_dtype``), ``reward`` a finite real number, ``terminated`` and
         ``truncated`` bools. Anything else raises TypeError or ValueError naming the argument,
         and the buffer is unchanged.
 
@@ -277,6 +290,14 @@ class ReplayBuffer:
     @property
     def obs_dtype(self) -> np.dtype:
         return self._core.obs_dtype
+
+    @property
+    def action_shape(self) -> tuple[int, ...]:
+        return tuple(self._core.action_shape)
+
+    @property
+    def action_dtype(self) -> np.dtype:
+        return self._core.action_dtype
 
     @property
     def encoder(self) -> StateEncoder | None:

@@ -15,6 +15,9 @@ from replaycore._extension import _core
 
 DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.DEFAULTS))
 
+# The action spec's defaults (one discrete int64 action), from the same ReplayConfig.
+ACTION_DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.ACTION_DEFAULTS))
+
 MIX_WITH: tuple[str, ...] = tuple(_core.MIX_WITH)  # TER's mixing samplers, named by the core
 
 
