@@ -158,8 +158,10 @@ def test_bad_arguments_are_rejected_with_clear_errors():
         UniformReplayBuffer(10, OBS_SPACE, ACTION_SPACE, alpha=0.5)
     with pytest.raises(TypeError, match="capacity, num_envs: set from buffer_size"):
         UniformReplayBuffer(10, OBS_SPACE, ACTION_SPACE, capacity=5, num_envs=2)
-    with pytest.raises(TypeError, match="action_space: expected a gymnasium Discrete space"):
-        UniformReplayBuffer(10, OBS_SPACE, spaces.Box(-1, 1, (2,)))
+    with pytest.raises(TypeError, match="action_space: expected a gymnasium Discrete, Box, MultiDiscrete or MultiBinary"):
+        UniformReplayBuffer(10, OBS_SPACE, spaces.Tuple([ACTION_SPACE, ACTION_SPACE]))
+    with pytest.raises(TypeError, match="action_space: expected a Box of floats"):
+        UniformReplayBuffer(10, OBS_SPACE, spaces.Box(0, 3, (2,), np.int64))
     with pytest.raises(TypeError, match="observation_space: expected a gymnasium Box, Discrete"):
         UniformReplayBuffer(10, spaces.Dict({"a": OBS_SPACE}), ACTION_SPACE)
     with pytest.raises(ValueError, match="n_envs: expected an integer >= 1, got 0"):
@@ -170,6 +172,8 @@ def test_bad_arguments_are_rejected_with_clear_errors():
         buffer.add(obs[:1], next_obs, action, reward, np.zeros(2, bool), [{}, {}])
     with pytest.raises(ValueError, match="infos: expected one dict per env"):
         buffer.add(obs, next_obs, action, reward, np.zeros(2, bool), [{}])
+    with pytest.raises(TypeError, match=r"action: expected integer actions for Discrete\(4\), got \[0.5"):
+        buffer.add(obs, next_obs, action + 0.5, reward, np.zeros(2, bool), [{}, {}])
     with pytest.raises(NotImplementedError, match="call sample"):
         buffer._get_samples(np.zeros(1, int))
 

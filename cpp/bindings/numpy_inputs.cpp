@@ -253,7 +253,11 @@ py::array actions(py::handle value, ActionDtype dtype, const Shape& shape, py::s
       throw py::value_error(std::string(name) + ": expected shape " + shape_str(expected) + ", got " +
                             shape_str(shape_of(array)));
     }
+    // A real too large for float32 becomes inf, which the value check below reports.
+    py::object quiet = py::module_::import("numpy").attr("errstate")(py::arg("over") = "ignore");
+    quiet.attr("__enter__")();
     array = array.attr("astype")(numpy_dtype(dtype), py::arg("order") = "C");
+    quiet.attr("__exit__")(py::none(), py::none(), py::none());
   }
   switch (dtype) {
     case ActionDtype::int64:

@@ -39,13 +39,13 @@ bool default_actions(const ReplayConfig& config) {
 }
 
 void check_actions(const ReplayConfig& c) {
-  int64_t elements = 1;
+  int64_t bytes = static_cast<int64_t>(itemsize(c.action_dtype));
   for (const int64_t dim : c.action_shape) {
-    if (dim <= 0 || dim > kMaxActionBytes) {
+    if (dim <= 0) {
       throw std::invalid_argument("action_shape: expected () or positive dimensions, got " + shape_str(c.action_shape));
     }
-    elements *= dim;
-    if (elements * static_cast<int64_t>(itemsize(c.action_dtype)) > kMaxActionBytes) {
+    bytes = dim > kMaxActionBytes ? kMaxActionBytes + 1 : bytes * dim;  // no overflow: bytes <= 2^32 here
+    if (bytes > kMaxActionBytes) {
       throw std::invalid_argument("action_shape: expected at most " + std::to_string(kMaxActionBytes) +
                                   " bytes per action, got " + shape_str(c.action_shape) + " of " +
                                   dtype_name(c.action_dtype));

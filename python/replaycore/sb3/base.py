@@ -15,11 +15,11 @@ from replaycore.buffers.base import ReplayBuffer as CoreReplayBuffer
 from replaycore.encoders import StateEncoder
 from replaycore.sb3.infos import truncation_flags
 from replaycore.sb3.samples import WeightedReplayBufferSamples
-from replaycore.sb3.spaces import check_action_space, observation_layout
+from replaycore.sb3.spaces import action_layout, observation_layout
 from replaycore.torch_output import to_tensor
 
 # Constructor arguments of the replaycore buffer that this class derives from SB3's arguments.
-_DERIVED = ("capacity", "obs_shape", "obs_dtype", "num_envs")
+_DERIVED = ("capacity", "obs_shape", "obs_dtype", "action_shape", "action_dtype", "num_envs")
 
 
 class ReplaycoreReplayBuffer(ReplayBuffer):
@@ -56,7 +56,8 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
       runs are reproducible as with SB3's own buffer.
 
     Observations are stored as uint8, bool or float32 (see :mod:`replaycore.sb3.spaces`), and
-    sampled observations keep that dtype. Actions must be Discrete.
+    sampled observations keep that dtype. Actions may be Discrete (DQN), Box (SAC, TD3, DDPG),
+    MultiDiscrete or MultiBinary; USAR needs integer actions, so not a Box.
     """
 
     replaycore_class: ClassVar[type[CoreReplayBuffer]]
@@ -79,10 +80,11 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         derived = sorted(set(_DERIVED) & set(options))
         if derived:
             raise TypeError(
-                f"{', '.join(derived)}: set from buffer_size, observation_space and n_envs; do not pass them as options"
+                f"{', '.join(derived)}: set from buffer_size, observation_space, action_space and n_envs; "
+                "do not pass them as options"
             )
-        check_action_space(action_space)
         self.stored_obs_shape, self.stored_obs_dtype = observation_layout(observation_space)
+        self.stored_action_shape, self.stored_action_dtype = action_layout(action_space)
         # BaseBuffer.__init__, not ReplayBuffer.__init__: the latter allocates SB3's arrays.
         BaseBuffer.__init__(self, buffer_size, observation_space, action_space, device, n_envs=n_envs)
         self.buffer_size = max(buffer_size // n_envs, 1)  # rows of n_envs transitions, as in SB3
@@ -101,6 +103,8 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
             self.stored_obs_shape,
             self.stored_obs_dtype,
             num_envs=self.n_envs,
+            action_shape=self.stored_action_shape,
+            action_dtype=self.stored_action_dtype,
             encoder=encoder,
             **self.options,
         )
@@ -123,7 +127,7 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         n = self.n_envs
         obs = self._stored_observations("obs", obs)
         next_obs = self._stored_observations("next_obs", next_obs)
-        action = self._per_env("action", action, np.int64)
+        action = self._stored_actions(action)
         reward = self._per_env("reward", reward, np.float32)
         done = self._per_env("done", done, np.bool_)
         if self.handle_timeout_termination:
@@ -147,6 +151,25 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
             )
         return np.ascontiguousarray(array.reshape(expected), dtype=self.stored_obs_dtype)
 
+    def _stored_actions(self, value: Any) -> np.ndarray:
+        # SB3 hands actions as (n_envs, action_dim), or (n_envs,) / (n_envs, 1) for Discrete;
+        # the values (integers >= 0, finite reals) are checked by the replaycore buffer.
+        array = np.asarray(value)
+        if self.stored_action_dtype.kind == "i" and array.dtype.kind == "f":
+            # SB3's own buffer casts whatever it is given; integral floats (np.zeros(n) as
+            # actions) are cast here too, exactly, and a fractional action is refused.
+            if not np.all(np.isfinite(array) & (array == np.round(array))):
+                raise TypeError(f"action: expected integer actions for {self.action_space}, got {array.ravel()[:8]}")
+            array = array.astype(np.int64)
+        if not self.stored_action_shape:
+            return self._per_env("action", array, None)
+        expected = (self.n_envs, *self.stored_action_shape)
+        if array.size != int(np.prod(expected)):
+            raise ValueError(
+                f"action: expected {self.n_envs} action(s) of shape {self.stored_action_shape}, got shape {array.shape}"
+            )
+        return array.reshape(expected)
+
     def _per_env(self, name: str, value: Any, dtype: Any) -> np.ndarray:
         array = np.asarray(value)
         if array.size != self.n_envs:
@@ -158,7 +181,7 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         """Draws ``batch_size`` transitions with replaycore's sampler, as tensors on ``self.device``.
 
         Shapes are SB3's: ``observations``/``next_observations`` ``(B, *obs_shape)``, ``actions``
-        int64 ``(B, 1)``, ``dones`` and ``rewards`` float32 ``(B, 1)``; ``discounts`` float32 ``(B, 1)``
+        ``(B, action_dim)`` (int64 ``(B, 1)`` for Discrete, float32 for Box), ``dones`` and ``rewards`` float32 ``(B, 1)``; ``discounts`` float32 ``(B, 1)``
         (``gamma**m``) with ``n_step > 1``, None with one-step returns (the algorithm's gamma applies). ``env`` (a VecNormalize) normalizes observations
         and rewards as in SB3. The result also has ``weights`` and ``indices``
         (see :class:`WeightedReplayBufferSamples`).
@@ -170,7 +193,7 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         reward = self._normalize_reward(batch.reward.reshape(-1, 1), env)
         return WeightedReplayBufferSamples(
             observations=self._tensor(obs),
-            actions=self._tensor(batch.action.reshape(-1, 1)),
+            actions=self._tensor(batch.action.reshape(batch_size, -1)),
             next_observations=self._tensor(next_obs),
             dones=self._tensor(batch.terminated.astype(np.float32).reshape(-1, 1)),
             rewards=self._tensor(np.asarray(reward, dtype=np.float32)),

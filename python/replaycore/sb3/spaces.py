@@ -1,8 +1,10 @@
-"""How gymnasium spaces map onto replaycore's storage: one observation shape and dtype, one integer action.
+"""How gymnasium spaces map onto replaycore's storage: an observation shape and dtype, an action shape and dtype.
 
-replaycore stores observations as uint8, bool or float32 and one int64 action per transition.
-Observations are stored losslessly where those dtypes can hold them; float16/float64 boxes
-become float32, the precision SB3's policies compute in anyway.
+replaycore stores observations as uint8, bool or float32. Observations are stored losslessly
+where those dtypes can hold them; float16/float64 boxes become float32, the precision SB3's
+policies compute in anyway. Actions are stored as SB3's own buffers store them: one int64 for
+Discrete, a float32 vector for Box (SB3 casts float64 actions to float32 too), an int64 vector
+for MultiDiscrete and MultiBinary.
 """
 
 from __future__ import annotations
@@ -61,10 +63,26 @@ def observation_layout(space: spaces.Space) -> tuple[tuple[int, ...], np.dtype]:
     )
 
 
-def check_action_space(space: spaces.Space) -> None:
-    """replaycore stores one integer action per transition, so only Discrete action spaces fit."""
-    if not isinstance(space, spaces.Discrete):
-        raise TypeError(
-            "action_space: expected a gymnasium Discrete space (replaycore stores one integer action "
-            f"per transition), got {space}"
-        )
+def action_layout(space: spaces.Space) -> tuple[tuple[int, ...], np.dtype]:
+    """The ``(action_shape, action_dtype)`` replaycore stores actions of ``space`` with.
+
+    ``()`` for Discrete (sampled as SB3's ``(B, 1)``); ``(action_dim,)`` for the others, with
+    SB3's ``action_dim`` (a Box's element count, ``len(nvec)``, a MultiBinary's element count).
+    """
+    if isinstance(space, spaces.Discrete):
+        if int(space.start) < 0:
+            raise TypeError(f"action_space: expected a Discrete space of actions >= 0, got {space}")
+        return (), np.dtype(np.int64)
+    if isinstance(space, spaces.Box):
+        if np.dtype(space.dtype).kind != "f":
+            raise TypeError(f"action_space: expected a Box of floats, got {space}")
+        return (int(np.prod(space.shape)),), np.dtype(np.float32)
+    if isinstance(space, spaces.MultiDiscrete):
+        if space.nvec.ndim != 1 or np.any(space.start < 0):
+            raise TypeError(f"action_space: expected a one-dimensional MultiDiscrete space of actions >= 0, got {space}")
+        return (len(space.nvec),), np.dtype(np.int64)
+    if isinstance(space, spaces.MultiBinary):
+        return (int(np.prod(space.shape)),), np.dtype(np.int64)
+    raise TypeError(
+        f"action_space: expected a gymnasium Discrete, Box, MultiDiscrete or MultiBinary space, got {type(space).__name__}"
+    )
