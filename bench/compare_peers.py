@@ -17,6 +17,10 @@ and replaycore's sample needs up to about 4,000 calls to come back to its steady
 --n-step   the n of the n-step cases (default 3; 0 skips them): sample(32) of every replaycore
            buffer built with n_step=n (nstep.replaycore.<kind>, against its sample.replaycore.<kind>),
            cpprb's Nstep option and SB3's NStepReplayBuffer (nstep.cpprb, nstep.sb3).
+--action-dim  the size of the continuous-action cases (default 6, HalfCheetah's; 0 skips them):
+           sample(32) of replaycore's uer and usr with float32 actions of that size
+           (cont.replaycore.<kind>, against its sample.replaycore.<kind>), and of SB3 and cpprb
+           with the same actions (cont.sb3, cont.cpprb).
 --scaling  the index-only cases (16-byte observations): sample time at capacity 10^7 / 10^5, each
            buffer in its steady state: blocks of 4,000 calls after a 4,000-call warm-up. After
            the other buffers' blocks a 10^7 buffer needs about 2,000 calls to warm up;
@@ -41,12 +45,23 @@ from importlib import metadata
 import numpy as np
 
 from bench.peers import PEERS, Replaycore
-from bench.workload import BATCH, CAPACITY, INDEX_OBS_SHAPE, OBS_SHAPE, Stream, fill, make_frames
+from bench.workload import (
+    BATCH,
+    CAPACITY,
+    INDEX_OBS_SHAPE,
+    OBS_SHAPE,
+    Stream,
+    fill,
+    make_frames,
+    with_continuous_actions,
+)
 
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 KINDS = ("uer", "per", "usr", "usar", "ter", "psr")
 N_STEP_PEERS = ("cpprb", "sb3")  # peers with n-step returns (their adapters take n_step)
+CONTINUOUS_KINDS = ("uer", "usr")  # the samplers a continuous-control user picks (usar refuses)
+CONTINUOUS_PEERS = ("cpprb", "sb3")  # peers whose adapters take action_dim
 
 # name: (numerator case, denominator case or "fastest peer <op>", bound, what it checks)
 TARGETS = [
@@ -65,6 +80,8 @@ TARGETS = [
     ("sample.ter / sample.uer", "sample.replaycore.ter", "sample.replaycore.uer", 3.0),
     *[(f"nstep.{k} / sample.{k}", f"nstep.replaycore.{k}", f"sample.replaycore.{k}", 1.5) for k in KINDS],
     ("nstep.uer / fastest peer nstep", "nstep.replaycore.uer", "peer:nstep", 0.2),
+    *[(f"cont.{k} / sample.{k}", f"cont.replaycore.{k}", f"sample.replaycore.{k}", 1.5) for k in CONTINUOUS_KINDS],
+    ("cont.uer / fastest peer cont", "cont.replaycore.uer", "peer:cont", 0.2),
 ]
 
 
@@ -137,6 +154,10 @@ def build_cases(args, frames):
             n_step = Replaycore(kind, args.capacity, n_step=args.n_step)
             fill(n_step.fill, args.capacity, frames)
             cases.append((f"nstep.replaycore.{kind}", call_runner(n_step.sample), 1, args.calls))
+        if args.action_dim and kind in CONTINUOUS_KINDS:
+            continuous = Replaycore(kind, args.capacity, action_dim=args.action_dim)
+            fill_continuous(continuous, args, frames)
+            cases.append((f"cont.replaycore.{kind}", call_runner(continuous.sample), 1, args.calls))
         print(f"  built replaycore.{kind}", flush=True)
 
     available, unavailable = [], {}
@@ -172,7 +193,16 @@ def build_cases(args, frames):
                     fill(n_step.fill, args.capacity, frames)
                     cases.append((f"nstep.{name}", call_runner(n_step.sample), 1, calls))
                     print(f"  built {name} with n-step returns", flush=True)
+                if args.action_dim and name in CONTINUOUS_PEERS:
+                    continuous = cls(args.capacity, action_dim=args.action_dim)
+                    fill_continuous(continuous, args, frames)
+                    cases.append((f"cont.{name}", call_runner(continuous.sample), 1, calls))
+                    print(f"  built {name} with continuous actions", flush=True)
     return cases, available, unavailable
+
+
+def fill_continuous(adapter, args, frames):
+    fill(lambda chunk: adapter.fill(with_continuous_actions(chunk, args.action_dim)), args.capacity, frames)
 
 
 def resolve(ref, times_by_round, round_index):
@@ -342,6 +372,9 @@ def main(argv=None):
         "this many rows); 0: one block only",
     )
     parser.add_argument("--n-step", type=int, default=3, help="n of the n-step sample cases; 0 skips them")
+    parser.add_argument(
+        "--action-dim", type=int, default=6, help="size of the continuous actions of the cont cases; 0 skips them"
+    )
     parser.add_argument("--peers", nargs="*", help="only these peers (default: every installed one)")
     parser.add_argument(
         "--trace",
@@ -370,6 +403,7 @@ def main(argv=None):
             "batch": BATCH,
             "rounds": args.rounds,
             "n_step": args.n_step,
+            "action_dim": args.action_dim,
         },
     }
     print(json.dumps(result["machine"]))

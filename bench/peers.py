@@ -37,11 +37,15 @@ class Adapter:
 
 
 class Replaycore(Adapter):
-    def __init__(self, kind: str, capacity: int, obs_shape=OBS_SHAPE, **options):
+    """A replaycore buffer; with ``action_dim``, continuous float32 actions of that size."""
+
+    def __init__(self, kind: str, capacity: int, obs_shape=OBS_SHAPE, action_dim: int | None = None, **options):
         import replaycore as rc
 
         self.name = f"replaycore.{kind}"
         self.prioritized = kind == "per"
+        if action_dim:
+            options.update(action_shape=(action_dim,), action_dtype=np.float32)
         self.buffer = rc.make_buffer(kind, capacity=capacity, obs_shape=obs_shape, seed=0, **options)
         self.add = self.buffer.add
         self.add_batch = self.buffer.add_batch
@@ -53,7 +57,8 @@ class Replaycore(Adapter):
 
     def add_args(self, chunk):
         obs, action, reward, next_obs, done = chunk
-        return [(obs[i], int(action[i]), float(reward[i]), next_obs[i], bool(done[i])) for i in range(len(action))]
+        actions = action if action.ndim > 1 else [int(a) for a in action]
+        return [(obs[i], actions[i], float(reward[i]), next_obs[i], bool(done[i])) for i in range(len(action))]
 
     def batch_args(self, chunk, rows: int):
         obs, action, reward, next_obs, done = chunk
@@ -72,11 +77,12 @@ class Replaycore(Adapter):
 
 class SB3(Adapter):
     """stable_baselines3.common.buffers.ReplayBuffer, default layout (obs and next_obs arrays);
-    with ``n_step``, SB3's NStepReplayBuffer (n-step returns computed at sample time)."""
+    with ``n_step``, SB3's NStepReplayBuffer (n-step returns computed at sample time); with
+    ``action_dim``, a Box action space of that size."""
 
     name = "sb3"
 
-    def __init__(self, capacity: int, obs_shape=OBS_SHAPE, n_step: int | None = None):
+    def __init__(self, capacity: int, obs_shape=OBS_SHAPE, n_step: int | None = None, action_dim: int | None = None):
         import torch
         from gymnasium import spaces
         from stable_baselines3.common.buffers import NStepReplayBuffer, ReplayBuffer
@@ -86,7 +92,7 @@ class SB3(Adapter):
         self.buffer = (ReplayBuffer if n_step is None else NStepReplayBuffer)(
             capacity,
             spaces.Box(0, 255, obs_shape, np.uint8),
-            spaces.Discrete(NUM_ACTIONS),
+            spaces.Box(-1, 1, (action_dim,), np.float32) if action_dim else spaces.Discrete(NUM_ACTIONS),
             device="cpu",
             n_envs=1,
             **options,
@@ -101,7 +107,7 @@ class SB3(Adapter):
         rows = (b.pos + np.arange(len(action))) % b.buffer_size
         b.observations[rows, 0] = obs
         b.next_observations[rows, 0] = next_obs
-        b.actions[rows, 0, 0] = action
+        b.actions[rows, 0] = action.reshape(len(action), -1)
         b.rewards[rows, 0] = reward
         b.dones[rows, 0] = done
         b.full = b.full or b.pos + len(action) >= b.buffer_size
@@ -121,14 +127,22 @@ class SB3(Adapter):
 
 class Cpprb(Adapter):
     """cpprb.ReplayBuffer / PrioritizedReplayBuffer with obs and next_obs columns (its default);
-    with ``n_step``, its ``Nstep`` option (n-step returns summed as transitions are added)."""
+    with ``n_step``, its ``Nstep`` option (n-step returns summed as transitions are added); with
+    ``action_dim``, float32 actions of that size."""
 
-    def __init__(self, capacity: int, prioritized: bool = False, obs_shape=OBS_SHAPE, n_step: int | None = None):
+    def __init__(
+        self,
+        capacity: int,
+        prioritized: bool = False,
+        obs_shape=OBS_SHAPE,
+        n_step: int | None = None,
+        action_dim: int | None = None,
+    ):
         import cpprb
 
         env_dict = {
             "obs": {"shape": obs_shape, "dtype": np.uint8},
-            "act": {"dtype": np.int64},
+            "act": {"shape": action_dim, "dtype": np.float32} if action_dim else {"dtype": np.int64},
             "rew": {"dtype": np.float32},
             "next_obs": {"shape": obs_shape, "dtype": np.uint8},
             "done": {"dtype": np.bool_},

@@ -51,6 +51,15 @@ class Stream:
         return self.frames[obs_states], action, reward, self.frames[next_states], done
 
 
+def with_continuous_actions(chunk, dim: int):
+    """The chunk with each discrete action replaced by a float32 vector of `dim` in [-1, 1]
+    (a continuous-control action, as SAC or TD3 stores it), derived from the action and reward."""
+    obs, action, reward, next_obs, done = chunk
+    phases = np.arange(dim, dtype=np.float32)
+    continuous = np.sin(action[:, None].astype(np.float32) + reward[:, None] * (1 + phases)).astype(np.float32)
+    return obs, continuous, reward, next_obs, done
+
+
 def fill(add_chunk, n: int, frames: np.ndarray, seed: int = 1, chunk: int = 10_000) -> None:
     """Calls add_chunk((obs, action, reward, next_obs, terminated)) until n transitions went in."""
     stream = Stream(frames, seed)

@@ -28,8 +28,16 @@ def action_of(step, shape, dtype):
 
 
 def filled(name, shape, dtype, steps=30, capacity=16, **options):
-    buffer = rc.make_buffer(name, capacity=capacity, obs_shape=(3,), obs_dtype=np.float32, seed=0,
-                            action_shape=shape, action_dtype=dtype, **options)
+    buffer = rc.make_buffer(
+        name,
+        capacity=capacity,
+        obs_shape=(3,),
+        obs_dtype=np.float32,
+        seed=0,
+        action_shape=shape,
+        action_dtype=dtype,
+        **options,
+    )
     for step in range(steps):
         obs = np.full(3, step, np.float32)
         buffer.add(obs, action_of(step, shape, dtype), float(step), obs + 1, step % 7 == 6)
@@ -53,8 +61,16 @@ def test_continuous_actions_come_back_exactly_after_wraps(name, shape, dtype):
 
 @pytest.mark.parametrize("name", CONTINUOUS)
 def test_add_batch_takes_rows_of_actions_and_casts_integers_to_reals(name):
-    buffer = rc.make_buffer(name, capacity=8, obs_shape=(3,), obs_dtype=np.float32, seed=0,
-                            action_shape=(2,), action_dtype=np.float32, num_envs=2)
+    buffer = rc.make_buffer(
+        name,
+        capacity=8,
+        obs_shape=(3,),
+        obs_dtype=np.float32,
+        seed=0,
+        action_shape=(2,),
+        action_dtype=np.float32,
+        num_envs=2,
+    )
     obs = np.arange(6, dtype=np.float32).reshape(2, 3)
     buffer.add_batch(obs, [[1, 2], [3, 4]], [0.0, 1.0], obs + 1, [False, False])
     buffer.add(obs[0], [0.5, -0.5], 0.0, obs[0] + 1, False)
@@ -87,17 +103,40 @@ def bad_cases():
     return [
         (lambda b: b.add(obs, [1.0, 2.0], 0.0, obs, False), ValueError, r"action: expected shape \(3,\), got \(2,\)"),
         (lambda b: b.add(obs, 1.0, 0.0, obs, False), ValueError, r"action: expected shape \(3,\), got \(\)"),
-        (lambda b: b.add(obs, [1.0, np.nan, 2.0], 0.0, obs, False), ValueError,
-         r"action: expected finite numbers \(stored as float32\), got nan"),
-        (lambda b: b.add(obs, ["a", "b", "c"], 0.0, obs, False), TypeError, "action: expected real numbers, got dtype <U1"),
-        (lambda b: b.add(obs, [True, False, True], 0.0, obs, False), TypeError, "action: expected real numbers, got dtype bool"),
+        (
+            lambda b: b.add(obs, [1.0, np.nan, 2.0], 0.0, obs, False),
+            ValueError,
+            r"action: expected finite numbers \(stored as float32\), got nan",
+        ),
+        (
+            lambda b: b.add(obs, ["a", "b", "c"], 0.0, obs, False),
+            TypeError,
+            "action: expected real numbers, got dtype <U1",
+        ),
+        (
+            lambda b: b.add(obs, [True, False, True], 0.0, obs, False),
+            TypeError,
+            "action: expected real numbers, got dtype bool",
+        ),
         (lambda b: b.add(obs, [1e39, 0.0, 0.0], 0.0, obs, False), ValueError, "got inf"),
-        (lambda b: b.add_batch(np.zeros((2, 3), np.float32), [[0, 0, 0], [0, np.inf, 0]], [0, 0],
-                               np.zeros((2, 3), np.float32), [False, False]),
-         ValueError, "got inf at row 1"),
-        (lambda b: b.add_batch(np.zeros((2, 3), np.float32), np.zeros((2, 2)), [0, 0], np.zeros((2, 3), np.float32),
-                               [False, False]),
-         ValueError, r"action: expected shape \(2, 3\), got \(2, 2\)"),
+        (
+            lambda b: b.add_batch(
+                np.zeros((2, 3), np.float32),
+                [[0, 0, 0], [0, np.inf, 0]],
+                [0, 0],
+                np.zeros((2, 3), np.float32),
+                [False, False],
+            ),
+            ValueError,
+            "got inf at row 1",
+        ),
+        (
+            lambda b: b.add_batch(
+                np.zeros((2, 3), np.float32), np.zeros((2, 2)), [0, 0], np.zeros((2, 3), np.float32), [False, False]
+            ),
+            ValueError,
+            r"action: expected shape \(2, 3\), got \(2, 2\)",
+        ),
     ]
 
 
@@ -135,8 +174,9 @@ def test_usar_refuses_continuous_actions_and_names_usr():
 
 
 def test_multi_discrete_actions_are_integers_and_usar_keys_the_vectors():
-    buffer = rc.make_buffer("usar", capacity=64, obs_shape=(1,), obs_dtype=np.float32, seed=3,
-                            action_shape=(2,), encoder=rc.ExactHash())
+    buffer = rc.make_buffer(
+        "usar", capacity=64, obs_shape=(1,), obs_dtype=np.float32, seed=3, action_shape=(2,), encoder=rc.ExactHash()
+    )
     # Two states; state 0 with action vectors (0, 0), (0, 1), (1, 0) and state 1 with (0, 0):
     # four (state, action) pairs, with 10, 1, 1 and 20 transitions.
     pairs = [((0.0,), (0, 0), 10), ((0.0,), (0, 1), 1), ((0.0,), (1, 0), 1), ((1.0,), (0, 0), 20)]

@@ -158,7 +158,9 @@ def test_bad_arguments_are_rejected_with_clear_errors():
         UniformReplayBuffer(10, OBS_SPACE, ACTION_SPACE, alpha=0.5)
     with pytest.raises(TypeError, match="capacity, num_envs: set from buffer_size"):
         UniformReplayBuffer(10, OBS_SPACE, ACTION_SPACE, capacity=5, num_envs=2)
-    with pytest.raises(TypeError, match="action_space: expected a gymnasium Discrete, Box, MultiDiscrete or MultiBinary"):
+    with pytest.raises(
+        TypeError, match="action_space: expected a gymnasium Discrete, Box, MultiDiscrete or MultiBinary"
+    ):
         UniformReplayBuffer(10, OBS_SPACE, spaces.Tuple([ACTION_SPACE, ACTION_SPACE]))
     with pytest.raises(TypeError, match="action_space: expected a Box of floats"):
         UniformReplayBuffer(10, OBS_SPACE, spaces.Box(0, 3, (2,), np.int64))

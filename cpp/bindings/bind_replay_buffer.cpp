@@ -89,8 +89,8 @@ class PyReplay {
     const float r = finite_float32_scalar(reward, "reward");
     const bool d = bool_scalar(terminated, "terminated");
     const bool t = bool_scalar(truncated, "truncated");
-    const auto* action_bytes = scalar_actions_ ? reinterpret_cast<const uint8_t*>(&discrete)
-                                               : static_cast<const uint8_t*>(a.data());
+    const auto* action_bytes =
+        scalar_actions_ ? reinterpret_cast<const uint8_t*>(&discrete) : static_cast<const uint8_t*>(a.data());
     core_->add(1, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), action_bytes, &r, &d,
                &t);
   }
@@ -175,8 +175,7 @@ class PyReplay {
     py::array_t<bool> truncated(rows);
     core_->read(rows, as_indices(indices), static_cast<uint8_t*>(obs.mutable_data()),
                 static_cast<uint8_t*>(next_obs.mutable_data()), static_cast<uint8_t*>(actions.mutable_data()),
-                rewards.mutable_data(),
-                terminated.mutable_data(), truncated.mutable_data());
+                rewards.mutable_data(), terminated.mutable_data(), truncated.mutable_data());
     return py::make_tuple(obs, actions, rewards, next_obs, terminated, truncated);
   }
 
@@ -283,7 +282,7 @@ class PyReplay {
   ObsDtype dtype_;
   Shape action_shape_;
   ActionDtype action_dtype_;
-  bool scalar_actions_;     // the default actions: one int64 (add's fast path)
+  bool scalar_actions_;    // the default actions: one int64 (add's fast path)
   SampleBatches batches_;  // what sample() returns (touched only with the GIL held)
   std::unique_ptr<ReplayBuffer> core_;
 };
@@ -321,9 +320,8 @@ void bind_replay_buffer(py::module_& m) {
                     std::shared_ptr<StateEncoder>, const Shape&, const py::object&, double, double, double, double,
                     const std::string&, int, int, int64_t, double>(),
            py::arg("sampler"), py::arg("capacity"), py::arg("obs_shape"), py::arg("obs_dtype"), py::arg("num_envs"),
-           py::arg("seed"), py::arg("encoder").none(true),
-           py::arg("action_shape") = default_action_shape, py::arg("action_dtype") = default_action_dtype,
-           py::arg("alpha") = defaults.alpha,
+           py::arg("seed"), py::arg("encoder").none(true), py::arg("action_shape") = default_action_shape,
+           py::arg("action_dtype") = default_action_dtype, py::arg("alpha") = defaults.alpha,
            py::arg("beta") = defaults.beta, py::arg("eps") = defaults.eps, py::arg("mix_ratio") = defaults.mix_ratio,
            py::arg("mix_with") = std::string(mix_with_name(defaults.mix_with)),
            py::arg("n_initial") = defaults.n_initial, py::arg("max_predecessors") = defaults.max_predecessors,

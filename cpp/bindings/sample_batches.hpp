@@ -40,8 +40,8 @@ class SampleBatches {
   bool reusable(PyObject* batch, py::ssize_t rows) const;
   py::object make(py::ssize_t rows) const;
 
-  std::array<int, kBatchFields> types_;     // each field's numpy type number
-  std::array<Shape, kBatchFields> dims_;    // each field's (rows, *row shape); rows is set per call
+  std::array<int, kBatchFields> types_;   // each field's numpy type number
+  std::array<Shape, kBatchFields> dims_;  // each field's (rows, *row shape); rows is set per call
   size_t frame_bytes_;
   std::array<PyObject*, kBatchFields> descriptors_;  // each field's numpy descriptor singleton (lives as long as numpy)
   std::array<py::object, 2> recent_;

@@ -87,7 +87,8 @@ void FrameLayout::after_append(const RingPositions& at) const {
 }
 
 void FrameLayout::gather(const RingPositions& at, const uint64_t* indices, int64_t count, uint8_t* obs,
-                         uint8_t* next_obs, uint8_t* actions, size_t action_bytes, float* rewards, bool* terminated, bool* truncated) const {
+                         uint8_t* next_obs, uint8_t* actions, size_t action_bytes, float* rewards, bool* terminated,
+                         bool* truncated) const {
   const size_t bytes = static_cast<size_t>(frame_bytes_);
   // Random indices miss the cache: in chunks, first request every line a chunk needs (records,
   // obs frames, and the provisional next_obs frames (index + num_envs) % F that hold next_obs

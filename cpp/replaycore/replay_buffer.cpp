@@ -59,8 +59,7 @@ void ReplayBuffer::add(int64_t count, const uint8_t* obs, const uint8_t* next_ob
       for (IndexPart* part : parts_) part->evict(oldest);
     }
     const uint64_t index = ring_.append(obs + i * bytes, next_obs + i * bytes, actions + i * action_bytes, rewards[i],
-                                        terminated[i],
-                                        truncated ? truncated[i] : false);
+                                        terminated[i], truncated ? truncated[i] : false);
     const int64_t slot = ring_.live_slot(index);
     ring_.reset_replays(slot);
     const NewTransition added{slot, key_scratch_[i], next_key_scratch_[i]};

@@ -247,7 +247,8 @@ void test_buffer_round_trip(SamplerKind sampler, int64_t obs_bytes) {
     const int64_t action = static_cast<int64_t>(rng.below(3));
     const float reward = 0.0f;
     const bool truncated = false;
-    buffer->add(1, obs.data(), next.data(), reinterpret_cast<const uint8_t*>(&action), &reward, &terminated, &truncated);
+    buffer->add(1, obs.data(), next.data(), reinterpret_cast<const uint8_t*>(&action), &reward, &terminated,
+                &truncated);
     obs = terminated ? std::vector<uint8_t>(bytes_per_obs, 9) : next;
     if (t % 7 == 0) {
       std::vector<uint64_t> indices(16);

@@ -79,7 +79,9 @@ def action_layout(space: spaces.Space) -> tuple[tuple[int, ...], np.dtype]:
         return (int(np.prod(space.shape)),), np.dtype(np.float32)
     if isinstance(space, spaces.MultiDiscrete):
         if space.nvec.ndim != 1 or np.any(space.start < 0):
-            raise TypeError(f"action_space: expected a one-dimensional MultiDiscrete space of actions >= 0, got {space}")
+            raise TypeError(
+                f"action_space: expected a one-dimensional MultiDiscrete space of actions >= 0, got {space}"
+            )
         return (len(space.nvec),), np.dtype(np.int64)
     if isinstance(space, spaces.MultiBinary):
         return (int(np.prod(space.shape)),), np.dtype(np.int64)
