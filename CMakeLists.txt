@@ -36,6 +36,7 @@ add_library(replaycore_core STATIC
   cpp/replaycore/random_projection.cpp
   cpp/replaycore/replay_buffer.cpp
   cpp/replaycore/replay_config.cpp
+  cpp/replaycore/stacked_layout.cpp
   cpp/replaycore/reverse_graph.cpp
   cpp/replaycore/samplers.cpp
   cpp/replaycore/serialization.cpp

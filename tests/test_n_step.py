@@ -2,6 +2,7 @@
 ring wraps and interleaved envs; n_step=1 is the stored transition; checkpoints keep it."""
 
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -207,16 +208,31 @@ def test_the_same_seed_gives_the_same_batches_and_checkpoints_keep_them(name, tm
 
 
 def test_checkpoints_with_the_default_options_have_no_n_step_fields(tmp_path):
-    """A file without the n-step fields means n_step 1 and gamma 0.99: the default buffer writes
-    the bytes it wrote before the options existed, and any other setting is written and read."""
+    """A version 2 file has no options block and means n_step 1 and gamma 0.99: the default
+    buffer writes the bytes it wrote before the options existed, and any other setting is
+    written in version 3's block (41 bytes: action spec, frame stacking, n_step, gamma)."""
     plain = rc.UniformReplay(8, (2,), seed=0)
     other = rc.UniformReplay(8, (2,), seed=0, gamma=0.5)
     for buffer in (plain, other):
         buffer.add(np.zeros(2, np.uint8), 0, 1.0, np.ones(2, np.uint8), False)
-    assert len(other._core.to_bytes()) == len(plain._core.to_bytes()) + 16
+    plain_bytes, other_bytes = plain._core.to_bytes(), other._core.to_bytes()
+    assert (plain_bytes[8], other_bytes[8]) == (2, 3)  # the format version, after the magic
+    assert len(other_bytes) == len(plain_bytes) + 41
     again = pickle.loads(pickle.dumps(plain))
     assert (again.n_step, again.gamma) == (1, 0.99)
     assert pickle.loads(pickle.dumps(other)).sample(1).discount[0] == np.float32(0.5)
+
+
+def test_version_2_checkpoints_with_n_step_options_load():
+    """Files of the release before version 3 carried the n-step options after the index parts
+    (tests/data/make_n_step_version2_checkpoint.py wrote this one): they load, and the next
+    samples are the ones that release drew after loading them."""
+    data = Path(__file__).parent / "data"
+    loaded = rc.load(data / "n_step_version2.rpc")
+    assert (loaded.n_step, loaded.gamma) == (3, 0.5)
+    expected = np.load(data / "n_step_version2.npz")
+    for i, field in enumerate(loaded.sample(8)):
+        np.testing.assert_array_equal(field, expected[f"arr_{i}"])
 
 
 @pytest.mark.parametrize(

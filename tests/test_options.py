@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import replaycore as rc
-from replaycore.buffers.options import ACTION_DEFAULTS, DEFAULTS
+from replaycore.buffers.options import STORAGE_DEFAULTS, DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,15 +29,16 @@ def test_the_stubs_state_the_core_defaults():
     method = next(node for node in init.body if isinstance(node, ast.FunctionDef) and node.name == "__init__")
     arguments = method.args.args[-len(method.args.defaults) :]
     stub = {arg.arg: ast.literal_eval(default) for arg, default in zip(arguments, method.args.defaults)}
-    assert stub == {**DEFAULTS, **ACTION_DEFAULTS}
+    assert stub == {**DEFAULTS, **STORAGE_DEFAULTS}
 
 
-def test_the_buffers_take_the_core_action_defaults():
+def test_the_buffers_take_the_core_storage_defaults():
     for name, parameter in inspect.signature(rc.UniformReplay).parameters.items():
-        if name in ACTION_DEFAULTS:
-            assert parameter.default == ACTION_DEFAULTS[name], name
+        if name in STORAGE_DEFAULTS:
+            assert parameter.default == STORAGE_DEFAULTS[name], name
     buffer = rc.UniformReplay(capacity=4, obs_shape=(2,))
     assert (buffer.action_shape, buffer.action_dtype) == ((), np.dtype(np.int64))
+    assert (buffer.frame_stack, buffer.frame_axis) == (1, 0)
 
 
 def _stated_defaults(text):

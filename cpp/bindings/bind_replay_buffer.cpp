@@ -56,12 +56,13 @@ class PyReplay {
  public:
   PyReplay(const std::string& sampler, int64_t capacity, const Shape& obs_shape, const py::object& obs_dtype,
            int64_t num_envs, uint64_t seed, std::shared_ptr<StateEncoder> encoder, const Shape& action_shape,
-           const py::object& action_dtype, double alpha, double beta, double eps, double mix_ratio,
-           const std::string& mix_with, int n_initial, int max_predecessors, int64_t n_step, double gamma)
+           const py::object& action_dtype, int64_t frame_stack, int64_t frame_axis, double alpha, double beta,
+           double eps, double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors,
+           int64_t n_step, double gamma)
       : PyReplay(std::make_unique<ReplayBuffer>(
             make_config(sampler, capacity, obs_shape, obs_dtype_from(py::dtype::from_args(obs_dtype)), num_envs, seed,
-                        action_shape, action_dtype_from(py::dtype::from_args(action_dtype)), alpha, beta, eps,
-                        mix_ratio, mix_with, n_initial, max_predecessors, n_step, gamma),
+                        action_shape, action_dtype_from(py::dtype::from_args(action_dtype)), frame_stack, frame_axis,
+                        alpha, beta, eps, mix_ratio, mix_with, n_initial, max_predecessors, n_step, gamma),
             std::move(encoder))) {}
 
   explicit PyReplay(std::unique_ptr<ReplayBuffer> core)
@@ -255,8 +256,9 @@ class PyReplay {
  private:
   static ReplayConfig make_config(const std::string& sampler, int64_t capacity, const Shape& obs_shape, ObsDtype dtype,
                                   int64_t num_envs, uint64_t seed, const Shape& action_shape, ActionDtype action_dtype,
-                                  double alpha, double beta, double eps, double mix_ratio, const std::string& mix_with,
-                                  int n_initial, int max_predecessors, int64_t n_step, double gamma) {
+                                  int64_t frame_stack, int64_t frame_axis, double alpha, double beta, double eps,
+                                  double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors,
+                                  int64_t n_step, double gamma) {
     ReplayConfig c;
     c.sampler = parse_sampler(sampler);
     c.capacity = capacity;
@@ -266,6 +268,8 @@ class PyReplay {
     c.seed = seed;
     c.action_shape.assign(action_shape.begin(), action_shape.end());
     c.action_dtype = action_dtype;
+    c.frame_stack = frame_stack;
+    c.frame_axis = frame_axis;
     c.alpha = alpha;
     c.beta = beta;
     c.eps = eps;
@@ -304,24 +308,27 @@ void bind_replay_buffer(py::module_& m) {
   default_options["n_step"] = defaults.n_step;
   default_options["gamma"] = defaults.gamma;
   m.attr("DEFAULTS") = default_options;
-  py::dict default_actions;  // the action spec's defaults: one discrete action
+  py::dict default_storage;  // the storage options' defaults: one discrete action, no frame stacking
   const py::tuple default_action_shape =
       py::tuple(py::cast(Shape(defaults.action_shape.begin(), defaults.action_shape.end())));
   const std::string default_action_dtype = dtype_name(defaults.action_dtype);
-  default_actions["action_shape"] = default_action_shape;
-  default_actions["action_dtype"] = default_action_dtype;
-  m.attr("ACTION_DEFAULTS") = default_actions;
+  default_storage["action_shape"] = default_action_shape;
+  default_storage["action_dtype"] = default_action_dtype;
+  default_storage["frame_stack"] = defaults.frame_stack;
+  default_storage["frame_axis"] = defaults.frame_axis;
+  m.attr("STORAGE_DEFAULTS") = default_storage;
   py::dict samplers;  // name -> whether it draws by state key (and so needs an encoder)
   for (const SamplerSpec& spec : sampler_specs()) samplers[spec.name] = spec.needs_state_keys;
   m.attr("SAMPLERS") = samplers;
   m.attr("MIX_WITH") = py::make_tuple(mix_with_name(MixWith::prioritized), mix_with_name(MixWith::uniform));
   py::class_<PyReplay>(m, "ReplayCore", "The C++ replay buffer behind replaycore's buffer classes.")
       .def(py::init<const std::string&, int64_t, const Shape&, const py::object&, int64_t, uint64_t,
-                    std::shared_ptr<StateEncoder>, const Shape&, const py::object&, double, double, double, double,
-                    const std::string&, int, int, int64_t, double>(),
+                    std::shared_ptr<StateEncoder>, const Shape&, const py::object&, int64_t, int64_t, double, double,
+                    double, double, const std::string&, int, int, int64_t, double>(),
            py::arg("sampler"), py::arg("capacity"), py::arg("obs_shape"), py::arg("obs_dtype"), py::arg("num_envs"),
            py::arg("seed"), py::arg("encoder").none(true), py::arg("action_shape") = default_action_shape,
-           py::arg("action_dtype") = default_action_dtype, py::arg("alpha") = defaults.alpha,
+           py::arg("action_dtype") = default_action_dtype, py::arg("frame_stack") = defaults.frame_stack,
+           py::arg("frame_axis") = defaults.frame_axis, py::arg("alpha") = defaults.alpha,
            py::arg("beta") = defaults.beta, py::arg("eps") = defaults.eps, py::arg("mix_ratio") = defaults.mix_ratio,
            py::arg("mix_with") = std::string(mix_with_name(defaults.mix_with)),
            py::arg("n_initial") = defaults.n_initial, py::arg("max_predecessors") = defaults.max_predecessors,
@@ -367,6 +374,10 @@ void bind_replay_buffer(py::module_& m) {
       .def_property_readonly("total_added", [](const PyReplay& self) { return self.core().total_added(); })
       .def_property_readonly("pooled_frames", [](const PyReplay& self) { return self.core().pooled_frames(); })
       .def_property_readonly("observation_bytes", [](const PyReplay& self) { return self.core().observation_bytes(); })
+      .def_property_readonly("stored_frames", [](const PyReplay& self) { return self.core().stored_frames(); })
+      .def_property_readonly("nbytes", [](const PyReplay& self) { return self.core().nbytes(); })
+      .def_property_readonly("frame_stack", [](const PyReplay& self) { return self.core().config().frame_stack; })
+      .def_property_readonly("frame_axis", [](const PyReplay& self) { return self.core().config().frame_axis; })
       .def_property_readonly("encoder", [](const PyReplay& self) { return self.core().encoder(); });
 }
 

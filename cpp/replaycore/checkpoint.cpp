@@ -1,18 +1,13 @@
 // ReplayBuffer's checkpoints: the payload inside serialization.hpp's framing (magic, version,
 // length, checksum). Payload, in order:
-//   config | encoder (EncoderTag, then its settings) | RNG state | largest priority (1 without
-//   priorities) | per-slot replay counters | ring | each index part's state, in parts_ order
-//   (state index; then the sampler's parts: PER's priorities, TER's graph, terminal set and sweep)
-//   | n-step options (n_step, gamma), when they or the actions differ from the defaults
-//   | action spec (shape, dtype) and the ring's side column of wide actions, when the actions
-//     differ from the default (a scalar int64)
-// The largest priority sits before the ring because format version 2 put it there. The
-// optional sections come last, after what format version 2 holds, in that order, and a file
-// that ends before one means its defaults (n_step 1, gamma 0.99; scalar int64 actions): so the
-// version stays 2, files written before the options existed load unchanged, and a buffer with
-// the default options writes the same bytes as then. The ring is built with the default action
-// size and learns the real one from the last section (its records hold the small actions
-// already; the side column, the wide ones).
+//   config | options block (version 3 only) | encoder (EncoderTag, then its settings) | RNG
+//   state | largest priority (1 without priorities) | per-slot replay counters | ring (with the
+//   side column of wide actions) | each index part's state, in parts_ order (state index; then
+//   the sampler's parts: PER's priorities, TER's graph, terminal set and sweep)
+// The options block holds what version 2 cannot state: the action spec, the frame stacking and
+// the n-step options. A buffer whose options are all default writes version 2, byte for byte
+// as before the block existed; any other writes version 3. Version 2 files written with
+// n-step options carry them after the index parts (how version 2 added them), and still load.
 #include <memory>
 
 #include "exact_hash.hpp"
@@ -36,6 +31,32 @@ void save_config(Writer& out, const ReplayConfig& c) {
   out.value(static_cast<uint8_t>(c.mix_with));
   out.value(c.n_initial);
   out.value(c.max_predecessors);
+}
+
+bool has_default_options(const ReplayConfig& c) {
+  const ReplayConfig defaults;
+  return default_actions(c) && c.frame_stack == defaults.frame_stack && c.frame_axis == defaults.frame_axis &&
+         c.n_step == defaults.n_step && c.gamma == defaults.gamma;
+}
+
+void save_options(Writer& out, const ReplayConfig& c) {
+  out.vector(c.action_shape);
+  out.value(static_cast<uint8_t>(c.action_dtype));
+  out.value(c.frame_stack);
+  out.value(c.frame_axis);
+  out.value(c.n_step);
+  out.value(c.gamma);
+}
+
+void load_options(Reader& in, ReplayConfig& c) {
+  c.action_shape = in.vector<int64_t>();
+  const uint8_t dtype = in.value<uint8_t>();
+  if (dtype > static_cast<uint8_t>(ActionDtype::float64)) Reader::fail("unknown action dtype");
+  c.action_dtype = static_cast<ActionDtype>(dtype);
+  c.frame_stack = in.value<int64_t>();
+  c.frame_axis = in.value<int64_t>();
+  c.n_step = in.value<int64_t>();
+  c.gamma = in.value<double>();
 }
 
 ReplayConfig load_config(Reader& in) {
@@ -81,6 +102,7 @@ std::shared_ptr<StateEncoder> load_encoder(Reader& in) {
 
 void ReplayBuffer::save_payload(Writer& out) const {
   save_config(out, config_);
+  if (!has_default_options(config_)) save_options(out, config_);
   if (encoder_) {
     encoder_->save(out);
   } else {
@@ -92,17 +114,6 @@ void ReplayBuffer::save_payload(Writer& out) const {
   ring_.save_replays(out);  // the per-slot counters, as a vector<int64_t>
   ring_.save(out);
   for (const IndexPart* part : parts_) part->save(out);
-  const ReplayConfig defaults;
-  const bool actions = !default_actions(config_);
-  if (actions || config_.n_step != defaults.n_step || config_.gamma != defaults.gamma) {
-    out.value(config_.n_step);
-    out.value(config_.gamma);
-  }
-  if (actions) {
-    out.vector(config_.action_shape);
-    out.value(static_cast<uint8_t>(config_.action_dtype));
-    ring_.save_wide_actions(out);
-  }
 }
 
 void ReplayBuffer::load_state(Reader& in) {
@@ -112,24 +123,10 @@ void ReplayBuffer::load_state(Reader& in) {
   ring_.load(in);
   ring_.restore_replays(replays);
   for (IndexPart* part : parts_) part->load(in);
-  if (!in.at_end()) {
+  if (in.version() == 2 && !in.at_end()) {  // version 2's n-step options
     config_.n_step = in.value<int64_t>();
     config_.gamma = in.value<double>();
     check_n_step(config_.n_step, config_.gamma, config_.capacity);
-  }
-  if (!in.at_end()) {
-    config_.action_shape = in.vector<int64_t>();
-    const uint8_t dtype = in.value<uint8_t>();
-    if (dtype > static_cast<uint8_t>(ActionDtype::float64)) Reader::fail("unknown action dtype");
-    config_.action_dtype = static_cast<ActionDtype>(dtype);
-    if (default_actions(config_)) Reader::fail("the action section holds the default actions");
-    try {
-      check_actions(config_);
-    } catch (const std::invalid_argument& error) {
-      Reader::fail(error.what());
-    }
-    ring_.set_action_bytes(action_bytes(config_));
-    ring_.load_wide_actions(in);
   }
   in.expect_end();
 }
@@ -140,14 +137,18 @@ void ReplayBuffer::save(const std::function<Sink&(uint64_t total_bytes)>& open_s
   Writer measure(counter);
   save_payload(measure);
   Writer out(open_sink(kCheckpointHeaderBytes + counter.count() + kCheckpointTrailerBytes));
-  out.begin(counter.count());
+  out.begin(counter.count(), has_default_options(config_) ? 2 : kCheckpointVersion);
   save_payload(out);
   out.finish();
 }
 
 std::unique_ptr<ReplayBuffer> ReplayBuffer::load(Source& source) {
   Reader in(source);
-  const ReplayConfig config = load_config(in);
+  ReplayConfig config = load_config(in);
+  if (in.version() >= 3) {
+    load_options(in, config);
+    if (has_default_options(config)) Reader::fail("a version 3 checkpoint with the default options");
+  }
   std::shared_ptr<StateEncoder> encoder = load_encoder(in);
   auto buffer = std::make_unique<ReplayBuffer>(config, std::move(encoder));
   buffer->load_state(in);

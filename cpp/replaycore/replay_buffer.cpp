@@ -26,7 +26,8 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, std::shared_ptr<StateEnco
       spec_(sampler_spec(config.sampler)),
       encoder_(std::move(encoder)),
       frame_bytes_(element_count(config.obs_shape) * static_cast<int64_t>(itemsize(config.dtype))),
-      ring_(config.capacity, frame_bytes_, config.num_envs, action_bytes(config)),
+      ring_(config.capacity, frame_bytes_, config.num_envs, action_bytes(config),
+            FrameStack{config.frame_stack, config.frame_axis, static_cast<int64_t>(itemsize(config.dtype))}),
       rng_(config.seed) {
   if (encoder_) {
     encoder_->bind_features(element_count(config.obs_shape));
@@ -194,6 +195,16 @@ uint64_t ReplayBuffer::total_added() const {
 int64_t ReplayBuffer::pooled_frames() const {
   Lock lock(mutex_);
   return ring_.pooled_frames();
+}
+
+int64_t ReplayBuffer::stored_frames() const {
+  Lock lock(mutex_);
+  return ring_.stored_frames();
+}
+
+int64_t ReplayBuffer::nbytes() const {
+  Lock lock(mutex_);
+  return ring_.nbytes();
 }
 
 int64_t ReplayBuffer::observation_bytes() const {

@@ -91,6 +91,8 @@ class ReplayBuffer {
   uint64_t total_added() const;
   int64_t pooled_frames() const;
   int64_t observation_bytes() const;
+  int64_t stored_frames() const;  // distinct frames held with frame_stack > 1, else 0
+  int64_t nbytes() const;         // the transition ring's bytes: records, observations, actions
 
   // Replay counters: one per live transition (oldest first), live state key or live
   // (state, action) key (in the index's internal order, aligned with keys()).

@@ -74,6 +74,24 @@ void check_n_step(int64_t n_step, double gamma, int64_t capacity) {
   }
 }
 
+void check_frame_stack(const ReplayConfig& c) {
+  if (c.frame_axis != 0 && c.frame_axis != -1) {
+    throw std::invalid_argument("frame_axis: expected 0 or -1, got " + std::to_string(c.frame_axis));
+  }
+  if (c.frame_stack < 1 || c.frame_stack > kMaxFrameStack) {
+    throw std::invalid_argument("frame_stack: expected an integer in [1, " + std::to_string(kMaxFrameStack) +
+                                "], got " + std::to_string(c.frame_stack));
+  }
+  if (c.frame_stack == 1 || c.obs_shape.empty()) return;
+  const int64_t stacked = c.frame_axis == 0 ? c.obs_shape.front() : c.obs_shape.back();
+  if (stacked != c.frame_stack) {
+    throw std::invalid_argument("frame_stack: expected obs_shape[" + std::to_string(c.frame_axis) +
+                                "] = " + std::to_string(stacked) + " frames, got " + std::to_string(c.frame_stack) +
+                                " (obs_shape " + shape_str(c.obs_shape) + ", frame_axis " +
+                                std::to_string(c.frame_axis) + ")");
+  }
+}
+
 void check_config(const ReplayConfig& c, bool has_encoder) {
   auto fail = [](const std::string& message) { throw std::invalid_argument(message); };
   if (c.capacity <= 0 || c.capacity > TransitionRing::kMaxCapacity) {
@@ -102,6 +120,7 @@ void check_config(const ReplayConfig& c, bool has_encoder) {
   }
   check_n_step(c.n_step, c.gamma, c.capacity);
   check_actions(c);
+  check_frame_stack(c);
   const SamplerSpec& spec = sampler_spec(c.sampler);
   if (spec.needs_state_keys && !has_encoder) {
     fail(std::string("sampler '") + spec.name + "' draws by state key and needs a state encoder");

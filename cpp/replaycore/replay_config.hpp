@@ -32,6 +32,10 @@ struct ReplayConfig {
   std::vector<int64_t> action_shape;
   ActionDtype action_dtype = ActionDtype::int64;
   int64_t num_envs = 1;  // interleaved streams, for observation sharing
+  // Observations of frame_stack frames stacked along obs_shape[frame_axis] (0 or -1), each
+  // distinct frame stored once (stacked_layout.hpp); 1: observations are not stacked.
+  int64_t frame_stack = 1;
+  int64_t frame_axis = 0;
   uint64_t seed = 0;
   // PER, PSR, and TER's mixed part when mix_with == prioritized (Schaul et al., 2016, Table 3:
   // alpha 0.6 and beta0 0.4 for proportional prioritization).
@@ -62,7 +66,10 @@ void check_config(const ReplayConfig& config, bool has_encoder);
 void check_n_step(int64_t n_step, double gamma, int64_t capacity);
 // The importance-weight exponent, which a buffer's set_beta changes after construction.
 void check_beta(double beta);
-// The action spec (shape, dtype) against the sampler, which a checkpoint's reader checks too.
+// The action spec (shape, dtype) against the sampler.
 void check_actions(const ReplayConfig& config);
+// frame_stack and frame_axis against obs_shape.
+constexpr int64_t kMaxFrameStack = 64;
+void check_frame_stack(const ReplayConfig& config);
 
 }  // namespace replaycore

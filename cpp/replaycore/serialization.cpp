@@ -92,9 +92,9 @@ void FileSource::rewind() {
   position_ = 0;
 }
 
-void Writer::begin(uint64_t payload_bytes) {
+void Writer::begin(uint64_t payload_bytes, uint32_t version) {
   sink_.write(kCheckpointMagic, 8);
-  sink_.write(&kCheckpointVersion, 4);
+  sink_.write(&version, 4);
   sink_.write(&payload_bytes, 8);
 }
 
@@ -115,11 +115,12 @@ Reader::Reader(Source& source) : source_(source) {
   }
   uint32_t version;
   source.read(&version, 4);
-  if (version != kCheckpointVersion) {
+  if (version < kOldestCheckpointVersion || version > kCheckpointVersion) {
     throw std::invalid_argument("replaycore checkpoint format version " + std::to_string(version) +
-                                " is not supported; this replaycore reads version " +
-                                std::to_string(kCheckpointVersion));
+                                " is not supported; this replaycore reads versions " +
+                                std::to_string(kOldestCheckpointVersion) + " to " + std::to_string(kCheckpointVersion));
   }
+  version_ = version;
   uint64_t payload;
   source.read(&payload, 8);
   if (source.remaining() != payload + kCheckpointTrailerBytes) {

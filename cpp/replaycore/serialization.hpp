@@ -18,7 +18,10 @@ namespace replaycore {
 
 constexpr char kCheckpointMagic[8] = {'R', 'P', 'L', 'Y', 'C', 'O', 'R', 'E'};
 // 2: key buckets hold the replays credited by departed slots, not a running count.
-constexpr uint32_t kCheckpointVersion = 2;
+// 3: version 2 plus the options block after the configuration (checkpoint.cpp), written only
+//    by buffers with options version 2 cannot state; version 2 files still load.
+constexpr uint32_t kCheckpointVersion = 3;
+constexpr uint32_t kOldestCheckpointVersion = 2;
 constexpr size_t kCheckpointHeaderBytes = 8 + 4 + 8;
 constexpr size_t kCheckpointTrailerBytes = 8;
 
@@ -114,8 +117,9 @@ class Writer {
  public:
   explicit Writer(Sink& sink) : sink_(sink) {}
 
-  // Header with the payload length, which the caller measures first with a CountingSink.
-  void begin(uint64_t payload_bytes);
+  // Header with the format version and the payload length, which the caller measures first
+  // with a CountingSink.
+  void begin(uint64_t payload_bytes, uint32_t version = kCheckpointVersion);
   void finish();  // the checksum trailer
 
   void bytes(const void* data, size_t n) {
@@ -176,6 +180,7 @@ class Reader {
     return s;
   }
   bool at_end() const { return remaining_payload_ == 0; }
+  uint32_t version() const { return version_; }
   void expect_end() const {
     if (remaining_payload_ != 0) fail("unexpected bytes after the last field");
   }
@@ -186,6 +191,7 @@ class Reader {
  private:
   Source& source_;
   uint64_t remaining_payload_ = 0;
+  uint32_t version_ = 0;
 };
 
 }  // namespace replaycore

@@ -4,21 +4,27 @@
 
 namespace replaycore {
 
-TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs, int64_t action_bytes)
-    : at_(capacity, num_envs), frame_bytes_(frame_bytes), action_bytes_(0), inline_(frame_bytes <= kInlineFrameBytes) {
+TransitionRing::TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs, int64_t action_bytes,
+                               FrameStack stack)
+    : at_(capacity, num_envs),
+      frame_bytes_(frame_bytes),
+      action_bytes_(0),
+      stacked_(stack.frames > 1),
+      inline_(!stacked_ && frame_bytes <= kInlineFrameBytes) {
   if (capacity <= 0) throw std::invalid_argument("capacity must be positive");
   if (frame_bytes <= 0) throw std::invalid_argument("observations must have at least one byte");
   if (num_envs <= 0 || num_envs > capacity) throw std::invalid_argument("num_envs must be in [1, capacity]");
   if (capacity > kMaxCapacity) throw std::invalid_argument("capacity must be at most 2^29");
-  if (inline_) {
+  if (stacked_) {
+    if (frame_bytes % (stack.frames * stack.element_bytes) != 0) {
+      throw std::invalid_argument("stacked observations must split into equal frames");
+    }
+    stacked_layout_ = StackedLayout(capacity, frame_bytes, stack.frames, stack.axis, stack.element_bytes);
+  } else if (inline_) {
     inline_layout_ = InlineLayout(capacity, frame_bytes);
   } else {
     frame_layout_ = FrameLayout(at_.num_frames, frame_bytes);
   }
-  set_action_bytes(action_bytes);
-}
-
-void TransitionRing::set_action_bytes(int64_t action_bytes) {
   if (action_bytes <= 0) throw std::invalid_argument("actions must have at least one byte");
   action_bytes_ = action_bytes;
   wide_actions_.assign(wide_actions() ? static_cast<size_t>(at_.capacity * action_bytes) : 0, 0);
@@ -30,20 +36,24 @@ uint64_t TransitionRing::append(const uint8_t* obs, const uint8_t* next_obs, con
   const int64_t slot = at_.next_slot();
   // The layout stores the observations and gives the new transition's record; the owner sets
   // its counter and priority.
-  TransitionRecord& written =
-      inline_ ? inline_layout_.append(slot, obs, next_obs) : frame_layout_.append(at_, obs, next_obs);
+  TransitionRecord& written = stacked_  ? stacked_layout_.append(at_, obs, next_obs)
+                              : inline_ ? inline_layout_.append(slot, obs, next_obs)
+                                        : frame_layout_.append(at_, obs, next_obs);
   const size_t action_bytes = static_cast<size_t>(action_bytes_);
-  written.action = 0;
-  if (wide_actions()) {
+  if (action_bytes == kRecordActionBytes) {  // a discrete action: one 8-byte copy
+    std::memcpy(&written.action, action, kRecordActionBytes);
+  } else if (wide_actions()) {
+    written.action = 0;
     std::memcpy(wide_actions_.data() + static_cast<size_t>(slot) * action_bytes, action, action_bytes);
   } else {
+    written.action = 0;
     std::memcpy(&written.action, action, action_bytes);
   }
   written.reward = reward;
   written.terminated = terminated ? 1 : 0;
   written.truncated = truncated ? 1 : 0;
   at_.advance();
-  if (!inline_) frame_layout_.after_append(at_);
+  if (!inline_ && !stacked_) frame_layout_.after_append(at_);
   return index;
 }
 
@@ -93,9 +103,23 @@ void TransitionRing::load_priorities(Reader& in) {
 // The frame format, whichever the layout: size, total, the next_obs frame references, the
 // scalar columns, the pool (its frames, its free list, the frames in use), the obs frame of
 // every live transition, then the provisional next_obs frames no later obs shares yet.
+int64_t TransitionRing::nbytes() const {
+  const int64_t records = stacked_ || !inline_ ? at_.capacity * static_cast<int64_t>(sizeof(TransitionRecord)) : 0;
+  return records + observation_bytes() + static_cast<int64_t>(wide_actions_.size());
+}
+
 void TransitionRing::save(Writer& out) const {
   out.value(at_.size);
   out.value(at_.total);
+  if (stacked_) {  // the scalar columns, then the frames and their references
+    write_column<int64_t>(out, [](const TransitionRecord& r) { return r.action; });
+    write_column<float>(out, [](const TransitionRecord& r) { return r.reward; });
+    write_column<uint8_t>(out, [](const TransitionRecord& r) { return r.terminated; });
+    write_column<uint8_t>(out, [](const TransitionRecord& r) { return r.truncated; });
+    stacked_layout_.save(at_, out);
+    save_wide_actions(out);
+    return;
+  }
   InlineLayout::FrameImage image;
   if (inline_) {
     image = inline_layout_.frame_image(at_);
@@ -131,24 +155,51 @@ void TransitionRing::save(Writer& out) const {
       out.bytes(frame_layout_.frame(record(slot).next_frame), bytes);
     }
   }
+  save_wide_actions(out);
+}
+
+void TransitionRing::load_stacked(Reader& in, int64_t size, uint64_t total) {
+  auto actions = in.vector<int64_t>();
+  auto rewards = in.vector<float>();
+  auto terminated = in.vector<uint8_t>();
+  auto truncated = in.vector<uint8_t>();
+  const size_t cap = static_cast<size_t>(at_.capacity);
+  if (size < 0 || size > at_.capacity || total < static_cast<uint64_t>(size) || actions.size() != cap ||
+      rewards.size() != cap || terminated.size() != cap || truncated.size() != cap) {
+    Reader::fail("the transition ring does not match the buffer's capacity");
+  }
+  at_.size = size;
+  at_.total = total;
+  at_.oldest_slot = at_.oldest_index() % static_cast<uint64_t>(at_.capacity);
+  at_.oldest_frame = at_.oldest_index() % static_cast<uint64_t>(at_.num_frames);
+  for (int64_t slot = 0; slot < size; ++slot) {
+    const size_t i = static_cast<size_t>(slot);
+    TransitionRecord& loaded = stacked_layout_.record(slot);
+    loaded = TransitionRecord{};
+    loaded.action = actions[i];
+    loaded.reward = rewards[i];
+    loaded.terminated = terminated[i];
+    loaded.truncated = truncated[i];
+  }
+  stacked_layout_.load(at_, in);
+  load_wide_actions(in);
 }
 
 void TransitionRing::save_wide_actions(Writer& out) const {
-  out.value<uint64_t>(wide_actions() ? static_cast<uint64_t>(at_.size * action_bytes_) : 0);
   if (wide_actions()) out.bytes(wide_actions_.data(), static_cast<size_t>(at_.size * action_bytes_));
 }
 
 void TransitionRing::load_wide_actions(Reader& in) {
-  const uint64_t bytes = in.value<uint64_t>();
-  if (bytes != (wide_actions() ? static_cast<uint64_t>(at_.size * action_bytes_) : 0)) {
-    Reader::fail("the actions do not match the buffer's size and action shape");
-  }
-  if (bytes > 0) in.bytes(wide_actions_.data(), static_cast<size_t>(bytes));
+  if (wide_actions()) in.bytes(wide_actions_.data(), static_cast<size_t>(at_.size * action_bytes_));
 }
 
 void TransitionRing::load(Reader& in) {
   const int64_t size = in.value<int64_t>();
   const uint64_t total = in.value<uint64_t>();
+  if (stacked_) {
+    load_stacked(in, size, total);
+    return;
+  }
   auto next_frame = in.vector<int64_t>();
   auto actions = in.vector<int64_t>();
   auto rewards = in.vector<float>();
@@ -202,6 +253,7 @@ void TransitionRing::load(Reader& in) {
   } else {
     frame_layout_.restore_pool(std::move(pool), std::move(free_pool_frames), pooled_in_use);
   }
+  load_wide_actions(in);
 }
 
 }  // namespace replaycore

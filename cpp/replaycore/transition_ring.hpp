@@ -6,14 +6,17 @@
 // Actions are opaque bytes of a fixed size: up to kRecordActionBytes in the transition's record
 // (a discrete action is read with the record's line), larger ones in a side column by slot.
 //
-// Storage: one of two layouts, chosen by the observation size, behind this one interface:
+// Storage: one of three layouts behind this one interface. Stacked frames (frame_stack > 1):
+//   StackedLayout (stacked_layout.hpp): each distinct frame of the stacks once, by reference.
+// Otherwise one of two, chosen by the observation size:
 //   InlineLayout (inline_layout.hpp), observations of at most 16 bytes: one 64-byte line per
 //     transition holds its record, obs and next_obs (a sample reads one random line);
 //   FrameLayout (frame_layout.hpp), larger observations: an observation is stored once when it
 //     is the next_obs of its stream's previous step, next to the record of the transition
 //     whose obs it is.
-// Each public operation dispatches on the layout once. Checkpoints are written in the frame
-// layout's format whichever layout a ring has, so they do not depend on it.
+// Each public operation dispatches on the layout once. Checkpoints of the inline and frame
+// layouts are written in the frame layout's format, so they do not depend on which of the two
+// a ring has; the stacked layout writes its frames and references.
 // append and gather of one transition: O(frame bytes).
 #include <cstdint>
 #include <cstring>
@@ -25,9 +28,18 @@
 #include "inline_layout.hpp"
 #include "ring_positions.hpp"
 #include "serialization.hpp"
+#include "stacked_layout.hpp"
 #include "transition_record.hpp"
 
 namespace replaycore {
+
+// How observations stack frames: frames per observation (1: they do not), the axis they are
+// stacked along (0 or -1) and the bytes of one element.
+struct FrameStack {
+  int64_t frames = 1;
+  int64_t axis = 0;
+  int64_t element_bytes = 1;
+};
 
 class TransitionRing {
  public:
@@ -36,17 +48,15 @@ class TransitionRing {
   static constexpr int64_t kInlineFrameBytes = InlineLayout::kBytes;
 
   TransitionRing(int64_t capacity, int64_t frame_bytes, int64_t num_envs,
-                 int64_t action_bytes = static_cast<int64_t>(kRecordActionBytes));
+                 int64_t action_bytes = static_cast<int64_t>(kRecordActionBytes), FrameStack stack = FrameStack());
 
   int64_t capacity() const { return at_.capacity; }
   int64_t size() const { return at_.size; }
   int64_t frame_bytes() const { return frame_bytes_; }
   int64_t num_envs() const { return at_.num_envs; }
   int64_t action_bytes() const { return action_bytes_; }
-  // A checkpoint's reader learns the action size after the ring's records: it sets it then,
-  // before load_wide_actions.
-  void set_action_bytes(int64_t action_bytes);
   bool inline_frames() const { return inline_; }
+  bool stacked() const { return stacked_; }
   bool full() const { return at_.full(); }
   uint64_t total_added() const { return at_.total; }
   uint64_t oldest_index() const { return at_.oldest_index(); }
@@ -69,7 +79,9 @@ class TransitionRing {
               bool* terminated, bool* truncated) const {
     uint8_t* record_actions = wide_actions() ? nullptr : actions;
     const size_t bytes = static_cast<size_t>(action_bytes_);
-    if (inline_) {
+    if (stacked_) {
+      stacked_layout_.gather(at_, indices, count, obs, next_obs, record_actions, bytes, rewards, terminated, truncated);
+    } else if (inline_) {
       inline_layout_.gather(at_, indices, count, obs, next_obs, record_actions, bytes, rewards, terminated, truncated);
     } else {
       frame_layout_.gather(at_, indices, count, obs, next_obs, record_actions, bytes, rewards, terminated, truncated);
@@ -84,7 +96,9 @@ class TransitionRing {
   // Requests the first lines gather() will read for the live transition in `slot` (a draw's
   // hook calls this while the batch's other draws are still reading). A hint only.
   void prefetch_slot(int64_t slot) const {
-    if (inline_) {
+    if (stacked_) {
+      stacked_layout_.prefetch_slot(slot);
+    } else if (inline_) {
       inline_layout_.prefetch_slot(slot);
     } else {
       frame_layout_.prefetch_slot(at_, slot);
@@ -97,6 +111,7 @@ class TransitionRing {
 
   // The scalars of a live index (reward, flags, action), without its observations.
   const TransitionRecord& record_of(uint64_t index) const {
+    if (stacked_) return stacked_layout_.record(at_.live_slot(index));
     return inline_ ? inline_layout_.record(at_.live_slot(index)) : frame_layout_.record_of(at_, index);
   }
 
@@ -134,29 +149,38 @@ class TransitionRing {
   // not written. O(live bytes); the inline layout also holds the frame format's next_obs
   // references and pool (save) or frames (load) temporarily.
   void save(Writer& out) const;
-  void load(Reader& in);  // requires the same capacity, frame size and num_envs
-  // The side column of actions larger than a record holds (live slots only); nothing for others.
-  void save_wide_actions(Writer& out) const;
-  void load_wide_actions(Reader& in);
+  void load(Reader& in);  // requires the same capacity, frame size, num_envs, actions and stacking
 
   // Frames in the overflow pool that live transitions use (episode ends, resets); 0 inline.
-  int64_t pooled_frames() const { return inline_ ? 0 : frame_layout_.pooled_frames(); }
+  int64_t pooled_frames() const { return inline_ || stacked_ ? 0 : frame_layout_.pooled_frames(); }
+  // Distinct frames the stacked layout holds (0 for the other layouts).
+  int64_t stored_frames() const { return stacked_ ? stacked_layout_.stored_frames() : 0; }
+  // Every byte the ring holds: records, observations and the side column of actions.
+  int64_t nbytes() const;
   // Bytes reserved for observations: the frame ring plus the pool's high-water mark, or the
   // inline lines' observation halves.
   int64_t observation_bytes() const {
+    if (stacked_) return stacked_layout_.observation_bytes();
     return inline_ ? inline_layout_.observation_bytes(at_.capacity) : frame_layout_.observation_bytes(at_.num_frames);
   }
 
  private:
   // A live slot's record (slot < size()).
   TransitionRecord& record(int64_t slot) {
+    if (stacked_) return stacked_layout_.record(slot);
     return inline_ ? inline_layout_.record(slot) : frame_layout_.record(at_, slot);
   }
   const TransitionRecord& record(int64_t slot) const {
+    if (stacked_) return stacked_layout_.record(slot);
     return inline_ ? inline_layout_.record(slot) : frame_layout_.record(at_, slot);
   }
   template <typename T, typename Field>
   void write_column(Writer& out, Field field) const;
+  void load_stacked(Reader& in, int64_t size, uint64_t total);
+  // The side column of actions larger than a record holds (live slots only), at the end of the
+  // ring's section; nothing when actions fit the records.
+  void save_wide_actions(Writer& out) const;
+  void load_wide_actions(Reader& in);
   bool wide_actions() const { return action_bytes_ > static_cast<int64_t>(kRecordActionBytes); }
   const uint8_t* wide_action(int64_t slot) const { return wide_actions_.data() + slot * action_bytes_; }
 
@@ -164,9 +188,11 @@ class TransitionRing {
   int64_t frame_bytes_;
   int64_t action_bytes_;
   std::vector<uint8_t> wide_actions_;  // capacity * action_bytes_ when wide_actions(), else empty
-  bool inline_;
-  InlineLayout inline_layout_;  // empty unless inline_
-  FrameLayout frame_layout_;    // empty if inline_
+  bool stacked_;
+  bool inline_;                   // never with stacked_
+  StackedLayout stacked_layout_;  // empty unless stacked_
+  InlineLayout inline_layout_;    // empty unless inline_
+  FrameLayout frame_layout_;      // empty if inline_ or stacked_
 };
 
 }  // namespace replaycore

@@ -78,6 +78,8 @@ class ReplayCore(metaclass=_Pybind11Type):
         encoder: StateEncoder | None,
         action_shape: Sequence[_Int] = (),
         action_dtype: Any = "int64",
+        frame_stack: _Int = 1,
+        frame_axis: _Int = 0,
         alpha: _Float = 0.6,
         beta: _Float = 0.4,
         eps: _Float = 1e-06,
@@ -139,6 +141,14 @@ class ReplayCore(metaclass=_Pybind11Type):
     @property
     def action_dtype(self) -> np.dtype[Any]: ...
     @property
+    def frame_stack(self) -> int: ...
+    @property
+    def frame_axis(self) -> int: ...
+    @property
+    def stored_frames(self) -> int: ...
+    @property
+    def nbytes(self) -> int: ...
+    @property
     def beta(self) -> float: ...
     @beta.setter
     def beta(self, value: _Float) -> None: ...
@@ -170,7 +180,7 @@ class ReplayCore(metaclass=_Pybind11Type):
 # The option defaults (ReplayConfig in cpp/replaycore/replay_config.hpp); tests/test_options.py
 # checks the defaults of ReplayCore.__init__ above against it.
 DEFAULTS: dict[str, Any]
-ACTION_DEFAULTS: dict[str, Any]
+STORAGE_DEFAULTS: dict[str, Any]
 # Sampler name -> whether it draws by state key (the C++ table kSamplers, in its order).
 SAMPLERS: dict[str, bool]
 # TER's mixing samplers ("prioritized", "uniform").

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 from replaycore import _validation as check
 from replaycore._extension import _core
 from replaycore.batch import Batch, Transitions
-from replaycore.buffers.options import ACTION_DEFAULTS, DEFAULTS
+from replaycore.buffers.options import STORAGE_DEFAULTS, DEFAULTS
 from replaycore.encoders import RandomProjection, StateEncoder
 from replaycore.torch_output import TorchBatch, batch_to_torch  # imports torch only when used
 
@@ -39,6 +39,12 @@ class ReplayBuffer:
         a multi-discrete action. Integer actions are ``>= 0``; real ones finite. A sampled
         ``Batch.action`` has shape ``(batch_size, *action_shape)``. USAR counts (state,
         action) pairs and needs integer actions.
+    frame_stack, frame_axis:
+        Observations that stack ``frame_stack`` frames along axis ``frame_axis`` (0, the default:
+        ``(k, H, W)`` as gymnasium's ``FrameStackObservation`` gives them; -1: ``(H, W, k)`` as
+        SB3's ``VecFrameStack``): each distinct frame is stored once, about ``frame_stack`` times
+        less memory than whole observations, and every ``obs`` and ``next_obs`` still reads
+        back byte for byte. ``1`` (the default) stores observations whole.
     seed:
         Seed of the sampling RNG (and of the default encoder); ``None`` draws one.
     num_envs:
@@ -71,8 +77,10 @@ class ReplayBuffer:
         seed: int | None = None,
         *,
         num_envs: int = 1,
-        action_shape: tuple[int, ...] | int = ACTION_DEFAULTS["action_shape"],
-        action_dtype: Any = ACTION_DEFAULTS["action_dtype"],
+        action_shape: tuple[int, ...] | int = STORAGE_DEFAULTS["action_shape"],
+        action_dtype: Any = STORAGE_DEFAULTS["action_dtype"],
+        frame_stack: int = STORAGE_DEFAULTS["frame_stack"],
+        frame_axis: int = STORAGE_DEFAULTS["frame_axis"],
         encoder: StateEncoder | None = None,
         track_states: bool = True,
         n_step: int = DEFAULTS["n_step"],
@@ -85,6 +93,8 @@ class ReplayBuffer:
         dtype = check.obs_dtype(obs_dtype)
         action_dims = check.action_shape(action_shape)
         action_type = check.action_dtype(action_dtype)
+        frame_stack = check.integer("frame_stack", frame_stack)
+        frame_axis = check.integer("frame_axis", frame_axis)
         seed = check.seed(seed)
         num_envs = check.integer("num_envs", num_envs)
         n_step = check.integer("n_step", n_step)
@@ -111,6 +121,8 @@ class ReplayBuffer:
             encoder=encoder,
             action_shape=list(action_dims),
             action_dtype=action_type,
+            frame_stack=frame_stack,
+            frame_axis=frame_axis,
             n_step=n_step,
             gamma=gamma,
             **(_options or {}),  # options not given keep the core's defaults
@@ -328,6 +340,26 @@ class ReplayBuffer:
     def observation_bytes(self) -> int:
         """Bytes reserved for observations (each stored once where next_obs is the next obs)."""
         return self._core.observation_bytes
+
+    @property
+    def frame_stack(self) -> int:
+        return self._core.frame_stack
+
+    @property
+    def frame_axis(self) -> int:
+        return self._core.frame_axis
+
+    @property
+    def stored_frames(self) -> int:
+        """Distinct frames held when ``frame_stack > 1`` (each stored once); 0 otherwise."""
+        return self._core.stored_frames
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes the buffer's transition storage holds: observations (or frames and their
+        references), the 32-byte records and any action column. The state index, sum trees and
+        TER's graph come on top (a few tens of bytes a transition)."""
+        return self._core.nbytes
 
     @property
     def pooled_frames(self) -> int:

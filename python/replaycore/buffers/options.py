@@ -15,8 +15,8 @@ from replaycore._extension import _core
 
 DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.DEFAULTS))
 
-# The action spec's defaults (one discrete int64 action), from the same ReplayConfig.
-ACTION_DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.ACTION_DEFAULTS))
+# The storage options' defaults (one discrete int64 action; no frame stacking), from the same ReplayConfig.
+STORAGE_DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.STORAGE_DEFAULTS))
 
 MIX_WITH: tuple[str, ...] = tuple(_core.MIX_WITH)  # TER's mixing samplers, named by the core
 
