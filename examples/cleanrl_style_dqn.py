@@ -1,6 +1,12 @@
-"""A single-file, CleanRL-style DQN on a MinAtar game with a replaycore replay buffer.
+"""A single-file, CleanRL-style DQN on a MinAtar or Atari game with a replaycore replay buffer.
 
     python examples/cleanrl_style_dqn.py --game breakout --buffer per --total-timesteps 200000
+    python examples/cleanrl_style_dqn.py --game ALE/Breakout-v5 --buffer uer --total-timesteps 10000000
+
+MinAtar games get MinAtar's small network; Atari games (``ALE/...``, needs the ``atari``
+extra) the DQN preprocessing of ``replaycore.envs.make_env``, the Nature CNN and a buffer with
+``frame_stack=4``, which stores each of the 84x84 frames once instead of four times (the
+Atari run is for a GPU: 10M steps, as CleanRL's ``dqn_atari.py``).
 
 CleanRL's scripts build ``stable_baselines3.common.buffers.ReplayBuffer(buffer_size,
 obs_space, action_space, device, handle_timeout_termination=False)`` and call
@@ -31,7 +37,11 @@ def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    parser.add_argument("--game", default="breakout", help="freeway, breakout, asterix, space-invaders or seaquest")
+    parser.add_argument(
+        "--game",
+        default="breakout",
+        help="MinAtar: freeway, breakout, asterix, space-invaders, seaquest; or ALE/<Game>-v5",
+    )
     parser.add_argument("--buffer", default="usr", choices=sorted(SB3_BUFFERS), help="replaycore sampler")
     parser.add_argument("--seed", type=int, default=1, help="seed of the envs, torch and the buffer")
     parser.add_argument("--total-timesteps", type=int, default=100_000, help="environment steps, over all envs")
@@ -76,6 +86,29 @@ class QNetwork(nn.Module):
         return self.network(x.permute(0, 3, 1, 2).float())
 
 
+class NatureQNetwork(nn.Module):
+    """The Nature DQN network (Mnih et al. 2015) on (batch, 4, 84, 84) uint8 frame stacks."""
+
+    def __init__(self, envs: gym.vector.VectorEnv) -> None:
+        super().__init__()
+        stack = envs.single_observation_space.shape[0]
+        self.network = nn.Sequential(
+            nn.Conv2d(stack, 32, kernel_size=8, stride=4),
+            nn.ReLU(),
+            nn.Conv2d(32, 64, kernel_size=4, stride=2),
+            nn.ReLU(),
+            nn.Conv2d(64, 64, kernel_size=3, stride=1),
+            nn.ReLU(),
+            nn.Flatten(),
+            nn.Linear(64 * 7 * 7, 512),
+            nn.ReLU(),
+            nn.Linear(512, envs.single_action_space.n),
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.network(x.float() / 255.0)
+
+
 def linear_schedule(start_e: float, end_e: float, duration: float, t: int) -> float:
     slope = (end_e - start_e) / duration
     return max(slope * t + start_e, end_e)
@@ -94,9 +127,11 @@ def main() -> None:
         [lambda i=i: make_env(args.game, seed=args.seed + i) for i in range(args.num_envs)],
         autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
     )
-    q_network = QNetwork(envs).to(device)
+    atari = args.game.startswith("ALE/")
+    network = NatureQNetwork if atari else QNetwork
+    q_network = network(envs).to(device)
     optimizer = torch.optim.Adam(q_network.parameters(), lr=args.learning_rate)
-    target_network = QNetwork(envs).to(device)
+    target_network = network(envs).to(device)
     target_network.load_state_dict(q_network.state_dict())
 
     # The one changed line: replaycore's class instead of SB3's ReplayBuffer, same arguments.
@@ -109,6 +144,8 @@ def main() -> None:
         handle_timeout_termination=False,
         n_step=args.n_step,
         gamma=args.gamma,
+        # Atari's (4, 84, 84) stacks: each frame stored once.
+        frame_stack=envs.single_observation_space.shape[0] if atari else 1,
         **({} if args.buffer in ("uer", "per") else {"encoder": rc.ExactHash()}),
     )
 
@@ -165,6 +202,7 @@ def main() -> None:
 
     core = rb.replaycore_buffer
     print(f"buffer: {len(core)} transitions, {core.num_states} distinct states, {core.num_state_actions} state-actions")
+    print(f"buffer memory: {core.nbytes / 1e6:.1f} MB ({core.stored_frames} distinct frames with frame_stack)")
     envs.close()
 
 

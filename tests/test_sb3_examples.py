@@ -1,4 +1,4 @@
-"""The two example scripts run end to end on a MinAtar game (a few hundred steps each).
+"""The example scripts run end to end on a MinAtar game, and the CleanRL-style one on Atari Breakout (a few hundred steps each).
 
 They run in this process (runpy) rather than in a subprocess, to skip importing torch and
 stable-baselines3 again.
@@ -44,12 +44,33 @@ RUNS = {
         "2",
         "--no-cuda",
     ],
+    # The same script on an Atari game: the Nature CNN and frame_stack=4 storage.
+    "cleanrl-atari": [
+        "cleanrl_style_dqn.py",
+        "--buffer",
+        "usr",
+        "--total-timesteps",
+        "600",
+        "--learning-starts",
+        "400",
+        "--buffer-size",
+        "1000",
+        "--no-cuda",
+        "--game",
+        "ALE/Breakout-v5",
+    ],
 }
 
 
 @pytest.mark.parametrize("run", list(RUNS))
 def test_example_trains_and_reports_its_buffer(run, monkeypatch, capsys):
+    if run == "cleanrl-atari":
+        pytest.importorskip("ale_py")
     script, *arguments = RUNS[run]
     monkeypatch.setattr(sys, "argv", [script, "--game", "breakout", *arguments])
     runpy.run_path(str(EXAMPLES / script), run_name="__main__")
-    assert "buffer: 600 transitions" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "buffer: 600 transitions" in out
+    if run == "cleanrl-atari":  # at most one new 84x84 frame a step, plus a reset's at each episode start
+        frames = int(out.split("MB (")[1].split()[0])
+        assert 0 < frames < 700, out
