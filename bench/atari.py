@@ -24,6 +24,7 @@ transition against its ``add`` of the same observation stored whole.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import random
 import statistics
@@ -166,6 +167,9 @@ def fill(tape: Tape, layout: str, add, transitions: int, chunk: int = 1_000) -> 
 
 def measure_memory(layout: str, transitions: int) -> dict:
     tape = Tape()
+    # The tape's construction freed a few hundred MB that the allocator keeps: return them, so
+    # that the baseline does not count memory the buffer then reuses.
+    ctypes.CDLL("libc.so.6").malloc_trim(0)
     before = _status_bytes("VmRSS")
     buffer, add, _ = build(layout, transitions)
     fill(tape, layout, add, transitions)

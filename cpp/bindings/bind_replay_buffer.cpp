@@ -79,19 +79,21 @@ class PyReplay {
            py::handle truncated) {
     const py::array o = observations(obs, dtype_, obs_shape_, kSingle, "obs");
     const py::array n = observations(next_obs, dtype_, obs_shape_, kSingle, "next_obs");
-    // A discrete action (the common case) without a numpy conversion.
+    // A discrete action (the common case) without a numpy conversion (nor an empty py::array,
+    // whose default constructor makes a numpy array).
     int64_t discrete = 0;
-    py::array a;
+    const uint8_t* action_bytes = reinterpret_cast<const uint8_t*>(&discrete);
+    py::object converted;  // keeps a converted action alive until the add
     if (scalar_actions_) {
       discrete = integer_scalar(action, "action", 0, std::numeric_limits<int64_t>::max());
     } else {
-      a = actions(action, action_dtype_, action_shape_, kSingle, "action");
+      const py::array a = actions(action, action_dtype_, action_shape_, kSingle, "action");
+      action_bytes = static_cast<const uint8_t*>(a.data());
+      converted = a;
     }
     const float r = finite_float32_scalar(reward, "reward");
     const bool d = bool_scalar(terminated, "terminated");
     const bool t = bool_scalar(truncated, "truncated");
-    const auto* action_bytes =
-        scalar_actions_ ? reinterpret_cast<const uint8_t*>(&discrete) : static_cast<const uint8_t*>(a.data());
     core_->add(1, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), action_bytes, &r, &d,
                &t);
   }

@@ -104,7 +104,9 @@ void TransitionRing::load_priorities(Reader& in) {
 // scalar columns, the pool (its frames, its free list, the frames in use), the obs frame of
 // every live transition, then the provisional next_obs frames no later obs shares yet.
 int64_t TransitionRing::nbytes() const {
-  const int64_t records = stacked_ || !inline_ ? at_.capacity * static_cast<int64_t>(sizeof(TransitionRecord)) : 0;
+  // One record per slot (per frame unit in the frame layout, whose units hold them), then the
+  // observations (frames, pool, references) and the side column of actions.
+  const int64_t records = (stacked_ || inline_ ? at_.capacity : at_.num_frames) * int64_t{sizeof(TransitionRecord)};
   return records + observation_bytes() + static_cast<int64_t>(wide_actions_.size());
 }
 

@@ -56,7 +56,6 @@ class TransitionRing {
   int64_t num_envs() const { return at_.num_envs; }
   int64_t action_bytes() const { return action_bytes_; }
   bool inline_frames() const { return inline_; }
-  bool stacked() const { return stacked_; }
   bool full() const { return at_.full(); }
   uint64_t total_added() const { return at_.total; }
   uint64_t oldest_index() const { return at_.oldest_index(); }

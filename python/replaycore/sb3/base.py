@@ -51,6 +51,9 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
       ``next_observations`` and ``dones`` are the window's last step's and ``discounts`` is
       ``gamma**m``, which SB3's DQN (and :class:`replaycore.sb3.DQN`) use in the TD target. Pass
       the algorithm's gamma. With ``VecNormalize`` the return is normalized after it is summed.
+    * ``frame_stack`` (and ``frame_axis``): with SB3's ``VecFrameStack`` (observations
+      ``(4, 84, 84)`` once SB3 has transposed them to channels first), ``frame_stack=4`` stores
+      each frame once instead of the 8 copies SB3 keeps; every sample is still exact.
     * ``seed`` (default ``None``): seeds replaycore's sampling RNG. ``None`` draws it from
       numpy's global RNG, which SB3 seeds with the algorithm's ``seed``, so ``DQN(seed=...)``
       runs are reproducible as with SB3's own buffer.
