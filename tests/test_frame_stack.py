@@ -226,3 +226,25 @@ def test_frame_stacking_keeps_float_frames_exact():
         buffer.add(*added[-1])
     assert_live_transitions_exact(buffer, added)
     assert buffer.stored_frames == len(buffer) + 2  # frames t - 1 .. t + 1 of transitions t
+
+
+@pytest.mark.parametrize("name", ["uer", "usr"])
+def test_real_breakout_frame_stacks_read_back_exactly(name):
+    """gymnasium's FrameStackObservation over the ALE (replaycore.envs.make_env's DQN
+    preprocessing): 600 random steps into a 256-transition buffer, every live one exact."""
+    pytest.importorskip("ale_py")
+    from replaycore.envs import make_env
+
+    env = make_env("ALE/Breakout-v5", seed=0)
+    buffer = rc.make_buffer(name, capacity=256, obs_shape=(4, 84, 84), seed=0, frame_stack=4, encoder=rc.ExactHash())
+    rng = np.random.default_rng(0)
+    added = []
+    obs, _ = env.reset()
+    for _ in range(600):
+        action = int(rng.integers(env.action_space.n))
+        next_obs, reward, terminated, truncated, _ = env.step(action)
+        added.append((obs, action, reward, next_obs, terminated, truncated))
+        buffer.add(*added[-1])
+        obs = env.reset()[0] if terminated or truncated else next_obs
+    assert_live_transitions_exact(buffer, added)
+    assert buffer.stored_frames <= len(buffer) + 4 * (sum(t[4] or t[5] for t in added[-256:]) + 1)
