@@ -12,6 +12,19 @@ template <typename Element>
 void split(const uint8_t* observation, int64_t k, int64_t elements_per_plane, uint8_t* planes) {
   const auto* in = reinterpret_cast<const Element*>(observation);
   auto* out = reinterpret_cast<Element*>(planes);
+  if (k == 4) {  // Atari's stack, in one pass over the input
+    Element* p0 = out;
+    Element* p1 = out + elements_per_plane;
+    Element* p2 = out + 2 * elements_per_plane;
+    Element* p3 = out + 3 * elements_per_plane;
+    for (int64_t p = 0; p < elements_per_plane; ++p) {
+      p0[p] = in[4 * p];
+      p1[p] = in[4 * p + 1];
+      p2[p] = in[4 * p + 2];
+      p3[p] = in[4 * p + 3];
+    }
+    return;
+  }
   for (int64_t j = 0; j < k; ++j) {
     Element* plane = out + j * elements_per_plane;
     for (int64_t p = 0; p < elements_per_plane; ++p) plane[p] = in[p * k + j];
