@@ -1,8 +1,8 @@
 """The replaycore samplers as stable-baselines3 replay buffers.
 
-Each is a drop-in ``replay_buffer_class`` for SB3's off-policy algorithms with Discrete
-actions (DQN, QR-DQN), and a drop-in for ``stable_baselines3.common.buffers.ReplayBuffer``
-in CleanRL-style scripts. Options are those of the replaycore class named in each docstring.
+Each is a drop-in ``replay_buffer_class`` for SB3's off-policy algorithms (DQN and QR-DQN
+with Discrete actions; SAC, TD3 and DDPG with Box actions), and a drop-in for
+``stable_baselines3.common.buffers.ReplayBuffer`` in CleanRL-style scripts. Options are those of the replaycore class named in each docstring.
 ``SB3_BUFFERS`` follows replaycore's table of buffers (``replaycore.BUFFERS``): a sampler
 without a class below gets a generated one.
 """
