@@ -39,7 +39,10 @@ phase_lava_hard() {
 }
 
 phase_minatar() {
-  sweep --envs breakout,asterix,freeway,space-invaders,seaquest --out results/minatar
+  # Three games with every seed first, so a grid stopped part-way has three complete games;
+  # then the other two.
+  sweep --envs breakout,asterix,space-invaders --out results/minatar
+  sweep --envs freeway,seaquest --out results/minatar
   replaycore collect results/minatar --out results/minatar
 }
 
