@@ -165,8 +165,8 @@ def fill(tape: Tape, layout: str, add, transitions: int, chunk: int = 1_000) -> 
         add(*tape.chunk(start, min(chunk, transitions - start), channels_last=layout == "cpprb"))
 
 
-def measure_memory(layout: str, transitions: int) -> dict:
-    tape = Tape()
+def measure_memory(layout: str, transitions: int, tape_steps: int) -> dict:
+    tape = Tape(tape_steps)
     # The tape's construction freed a few hundred MB that the allocator keeps: return them, so
     # that the baseline does not count memory the buffer then reuses.
     ctypes.CDLL("libc.so.6").malloc_trim(0)
@@ -190,6 +190,7 @@ def memory(args) -> list[dict]:
     for layout in LAYOUTS:
         n = args.transitions if layout == "replaycore" else args.peer_transitions
         cmd = [sys.executable, "-m", "bench.atari", "--layout", layout, "--transitions", str(n)]
+        cmd += ["--tape-steps", str(args.tape_steps)]
         run = subprocess.run(cmd, check=True, capture_output=True, text=True, cwd=REPO_ROOT)
         result = json.loads(run.stdout.splitlines()[-1])
         result["ratio_to_floor"] = result["peak_minus_before"] / result["floor_bytes"]
@@ -279,12 +280,13 @@ def main(argv=None) -> int:
     parser.add_argument("--peer-transitions", type=int, default=200_000)
     parser.add_argument("--speed-capacity", type=int, default=50_000)
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--tape-steps", type=int, default=20_000, help="steps of random Breakout play recorded")
     parser.add_argument("--no-memory", action="store_true")
     parser.add_argument("--no-speed", action="store_true")
     parser.add_argument("--json", default="atari.json")
     args = parser.parse_args(argv)
     if args.layout:
-        print(json.dumps(measure_memory(args.layout, args.transitions)))
+        print(json.dumps(measure_memory(args.layout, args.transitions, args.tape_steps)))
         return 0
     result = {
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
@@ -292,7 +294,7 @@ def main(argv=None) -> int:
         "command": " ".join([sys.executable.rsplit("/", 1)[-1], *sys.argv]),
     }
     print("recording the tape ...", flush=True)
-    tape = Tape()
+    tape = Tape(args.tape_steps)
     result["tape"] = {
         "steps": tape.steps,
         "frames": len(tape.frames),

@@ -106,3 +106,23 @@ def test_memory_reports_one_layout(capsys):
     assert memory.main(["uer", "--transitions", "2000"]) == 0
     result = json.loads(capsys.readouterr().out.splitlines()[-1])
     assert result["layout"] == "uer" and result["peak_rss"] >= result["rss_after"] > 0
+
+
+def test_atari_measures_memory_and_speed(tmp_path):
+    pytest.importorskip("ale_py")
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("cpprb")
+    from bench import atari
+
+    out = tmp_path / "atari.json"
+    arguments = ["--tape-steps", "300", "--transitions", "600", "--peer-transitions", "400"]
+    assert atari.main([*arguments, "--speed-capacity", "400", "--rounds", "1", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert {r["layout"] for r in result["memory"]} == set(atari.LAYOUTS)
+    stacked = next(r for r in result["memory"] if r["layout"] == "replaycore")
+    assert stacked["transitions"] == 600 and 0 < stacked["stored_frames"] < 2 * 600
+    assert set(result["speed"]["ratios"]) == {
+        "sample / fastest peer sample",
+        "sample / memcpy of the batch",
+        "add stacked / add whole",
+    }
