@@ -27,11 +27,12 @@ def action_of(step, shape, dtype):
     return np.asarray(values.reshape(shape) if shape else values[0], dtype=dtype)
 
 
-def filled(name, shape, dtype, steps=30, capacity=16, **options):
+def filled(name, shape, dtype, steps=30, capacity=16, obs_size=3, **options):
+    """obs_size 3 (12 bytes) keeps observations inline in the records; 8 (32 bytes) in frames."""
     buffer = rc.make_buffer(
         name,
         capacity=capacity,
-        obs_shape=(3,),
+        obs_shape=(obs_size,),
         obs_dtype=np.float32,
         seed=0,
         action_shape=shape,
@@ -39,15 +40,16 @@ def filled(name, shape, dtype, steps=30, capacity=16, **options):
         **options,
     )
     for step in range(steps):
-        obs = np.full(3, step, np.float32)
+        obs = np.full(obs_size, step, np.float32)
         buffer.add(obs, action_of(step, shape, dtype), float(step), obs + 1, step % 7 == 6)
     return buffer
 
 
+@pytest.mark.parametrize("obs_size", [3, 8], ids=["inline", "frames"])
 @pytest.mark.parametrize("shape, dtype", SPECS, ids=[f"{s}-{np.dtype(d)}" for s, d in SPECS])
 @pytest.mark.parametrize("name", CONTINUOUS)
-def test_continuous_actions_come_back_exactly_after_wraps(name, shape, dtype):
-    buffer = filled(name, shape, dtype)
+def test_continuous_actions_come_back_exactly_after_wraps(name, shape, dtype, obs_size):
+    buffer = filled(name, shape, dtype, obs_size=obs_size)
     assert buffer.action_shape == shape and buffer.action_dtype == np.dtype(dtype)
     batch = buffer.sample(64)
     assert batch.action.shape == (64, *shape) and batch.action.dtype == np.dtype(dtype)
@@ -77,10 +79,11 @@ def test_add_batch_takes_rows_of_actions_and_casts_integers_to_reals(name):
     np.testing.assert_array_equal(buffer.get([0, 1, 2]).action, [[1, 2], [3, 4], [0.5, -0.5]])
 
 
+@pytest.mark.parametrize("obs_size", [3, 8], ids=["inline", "frames"])
 @pytest.mark.parametrize("shape, dtype", [((3,), np.float32), ((), np.float64)], ids=["wide", "record"])
 @pytest.mark.parametrize("name", CONTINUOUS)
-def test_checkpoints_keep_actions_and_the_samples_after_them(tmp_path, name, shape, dtype):
-    buffer = filled(name, shape, dtype, n_step=2)
+def test_checkpoints_keep_actions_and_the_samples_after_them(tmp_path, name, shape, dtype, obs_size):
+    buffer = filled(name, shape, dtype, obs_size=obs_size, n_step=2)
     path = tmp_path / "buffer.rpc"
     buffer.save(path)
     for loaded in (rc.load(path), pickle.loads(pickle.dumps(buffer))):
