@@ -248,3 +248,17 @@ def test_real_breakout_frame_stacks_read_back_exactly(name):
         obs = env.reset()[0] if terminated or truncated else next_obs
     assert_live_transitions_exact(buffer, added)
     assert buffer.stored_frames <= len(buffer) + 4 * (sum(t[4] or t[5] for t in added[-256:]) + 1)
+
+
+def test_stacked_frames_with_continuous_actions_round_trip():
+    """The stacked layout's checkpoint section carries the side column of wide actions too."""
+    buffer = stacked_buffer("usr", action_shape=(3,), action_dtype=np.float32)
+    added = []
+    for step, (obs, _, reward, next_obs, terminated, truncated) in enumerate(gymnasium_stream("reset", 70)):
+        added.append((obs, np.full(3, step / 7, np.float32), reward, next_obs, terminated, truncated))
+        buffer.add(*added[-1])
+    loaded = pickle.loads(pickle.dumps(buffer))
+    live = np.arange(loaded.oldest_index, loaded.total_added)
+    np.testing.assert_array_equal(loaded.get(live).action, np.stack([added[i][1] for i in live]))
+    for a, b in zip(loaded.sample(16), buffer.sample(16)):
+        np.testing.assert_array_equal(a, b)
