@@ -17,7 +17,7 @@ import replaycore as rc  # noqa: E402
 from replaycore.sb3 import SB3_BUFFERS  # noqa: E402
 
 gym.register_envs(ale_py)
-STEPS = 650
+STEPS = 2_000
 
 
 def breakout():
@@ -32,8 +32,8 @@ def test_sb3_dqn_on_breakout_stores_each_frame_once(name):
     model = DQN(
         "CnnPolicy",
         breakout(),
-        buffer_size=2_000,
-        learning_starts=600,  # a few gradient steps: the point is the storage
+        buffer_size=4_000,
+        learning_starts=1_800,  # a few gradient steps: the point is the storage
         train_freq=4,
         batch_size=32,
         replay_buffer_class=SB3_BUFFERS[name],

@@ -50,11 +50,11 @@ RUNS = {
         "--buffer",
         "usr",
         "--total-timesteps",
-        "600",
+        "2000",
         "--learning-starts",
-        "400",
+        "1800",
         "--buffer-size",
-        "1000",
+        "3000",
         "--no-cuda",
         "--game",
         "ALE/Breakout-v5",
@@ -70,7 +70,8 @@ def test_example_trains_and_reports_its_buffer(run, monkeypatch, capsys):
     monkeypatch.setattr(sys, "argv", [script, "--game", "breakout", *arguments])
     runpy.run_path(str(EXAMPLES / script), run_name="__main__")
     out = capsys.readouterr().out
-    assert "buffer: 600 transitions" in out
+    steps = 2000 if run == "cleanrl-atari" else 600
+    assert f"buffer: {steps} transitions" in out
     if run == "cleanrl-atari":  # at most one new 84x84 frame a step, plus a reset's at each episode start
         frames = int(out.split("MB (")[1].split()[0])
-        assert 0 < frames < 700, out
+        assert 0 < frames < 2200, out
