@@ -16,12 +16,11 @@ WORKERS="${WORKERS:-2}"
 BUFFERS=uer,per,ter,usr,usar
 LAVA_HARD_STEPS=500000  # from the lava-hard pilots (docs/reproduction.md#lava-hard-pilots-and-horizon)
 
-# Seed-major: every (env, buffer) gets its first seed before any gets its second, so a grid
-# stopped half-way still covers every cell.
+# One sweep over the three seeds: it runs seed-major (every (env, buffer) gets its first seed
+# before any gets its second, so a grid stopped half-way still covers every cell) and keeps
+# every worker busy from one seed to the next.
 sweep() {
-  for seed in 0 1 2; do
-    replaycore sweep --buffers "$BUFFERS" --seeds "$seed," --protocol cpu --workers "$WORKERS" "$@"
-  done
+  replaycore sweep --buffers "$BUFFERS" --seeds 0,1,2 --protocol cpu --workers "$WORKERS" "$@"
 }
 
 phase_minigrid() {

@@ -39,6 +39,9 @@ def test_plan_lists_every_combination(tmp_path):
     assert len(specs) == 12
     assert len({(s.env, s.buffer, s.seed) for s in specs}) == 12
     assert specs[0].out_dir == str(tmp_path / "umaze" / "uer" / "seed_0")
+    # Seed-major: all six (env, buffer) cells of seed 0, then those of seed 1.
+    assert [s.seed for s in specs] == [0] * 6 + [1] * 6
+    assert [(s.env, s.buffer) for s in specs[:3]] == [("umaze", "uer"), ("umaze", "usr"), ("umaze", "ter")]
     assert {s.status() for s in specs} == {"new"}
 
 

@@ -60,7 +60,9 @@ def plan(
     device: str = "cpu",
     threads: int = 1,
 ) -> list[RunSpec]:
-    """Every combination, env-major (all buffers and seeds of the first env first)."""
+    """Every combination, seed-major: every (env, buffer) gets its first seed before any gets
+    its second, so a sweep stopped part-way still covers every cell, and the workers stay busy
+    from one seed to the next."""
     return [
         RunSpec(
             env,
@@ -73,5 +75,5 @@ def plan(
             device,
             threads,
         )
-        for env, buffer, seed in itertools.product(envs, buffers, seeds)
+        for seed, env, buffer in itertools.product(seeds, envs, buffers)
     ]
