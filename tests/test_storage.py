@@ -136,3 +136,34 @@ def test_inputs_that_are_not_contiguous_arrays_are_copied():
     stored = buffer.get([0])
     np.testing.assert_array_equal(stored.obs[0], strided)
     np.testing.assert_array_equal(stored.next_obs[0], [[1, 2, 3], [4, 5, 6]])
+
+
+@pytest.mark.parametrize(
+    "obs_shape, action_shape, layout_bytes",
+    [
+        # inline: one 64-byte line per slot; frames: a 32-byte record and the frame per frame
+        # unit (capacity + num_envs of them), plus a pool frame per live episode end.
+        ((4,), (), lambda capacity: 64 * capacity),
+        ((10, 10, 4), (), lambda capacity: (capacity + 1) * (32 + 400)),
+        ((10, 10, 4), (3,), lambda capacity: (capacity + 1) * (32 + 400) + 12 * capacity),  # + the action column
+    ],
+    ids=["inline", "frames", "frames-wide-actions"],
+)
+def test_nbytes_counts_what_the_transition_storage_holds(obs_shape, action_shape, layout_bytes):
+    capacity = 1000
+    wide = bool(action_shape)
+    buffer = rc.make_buffer(
+        "uer",
+        capacity=capacity,
+        obs_shape=obs_shape,
+        seed=0,
+        action_shape=action_shape,
+        action_dtype=np.float32 if wide else np.int64,
+    )
+    obs = np.zeros(obs_shape, np.uint8)
+    action = np.zeros(action_shape, np.float32) if wide else 0
+    for step in range(1500):
+        buffer.add(obs, action, 0.0, obs, step % 100 == 99)
+    expected = layout_bytes(capacity)
+    # The pool holds up to one frame per live episode end (11 here), by its high-water mark.
+    assert expected <= buffer.nbytes <= expected + 11 * int(np.prod(obs_shape))
