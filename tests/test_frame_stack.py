@@ -206,11 +206,15 @@ def test_checkpoints_round_trip_stacked_frames(tmp_path, axis):
         ),
         ({"obs_shape": (4, 6, 5), "frame_stack": 4, "frame_axis": 2}, "frame_axis: expected 0 or -1, got 2"),
         ({"obs_shape": (4, 6, 5), "frame_stack": 0}, r"frame_stack: expected an integer in \[1, 64\], got 0"),
+        (
+            {"obs_shape": (4, 6, 5), "frame_stack": 4, "capacity": 2**28},
+            r"capacity: expected at most 268435455 with frame_stack 4 \(32-bit frame ids\), got 268435456",
+        ),
     ],
 )
 def test_frame_stacking_that_does_not_fit_the_observation_is_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        rc.make_buffer("uer", capacity=4, **kwargs)
+        rc.make_buffer("uer", **{"capacity": 4, **kwargs})
     with pytest.raises(TypeError, match="frame_stack: expected an integer"):
         rc.make_buffer("uer", capacity=4, obs_shape=(4, 6, 5), frame_stack=4.0)
 

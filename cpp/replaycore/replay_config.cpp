@@ -1,6 +1,7 @@
 #include "replay_config.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <stdexcept>
 #include <string>
@@ -83,6 +84,13 @@ void check_frame_stack(const ReplayConfig& c) {
                                 "], got " + std::to_string(c.frame_stack));
   }
   if (c.frame_stack == 1 || c.obs_shape.empty()) return;
+  // Frame ids are 32-bit, and a stream that never repeats a frame holds 2 * frame_stack a slot.
+  const int64_t max_capacity = int64_t{INT32_MAX} / (2 * c.frame_stack);
+  if (c.capacity > max_capacity) {
+    throw std::invalid_argument("capacity: expected at most " + std::to_string(max_capacity) + " with frame_stack " +
+                                std::to_string(c.frame_stack) + " (32-bit frame ids), got " +
+                                std::to_string(c.capacity));
+  }
   const int64_t stacked = c.frame_axis == 0 ? c.obs_shape.front() : c.obs_shape.back();
   if (stacked != c.frame_stack) {
     throw std::invalid_argument("frame_stack: expected obs_shape[" + std::to_string(c.frame_axis) +
