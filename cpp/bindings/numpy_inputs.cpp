@@ -175,17 +175,7 @@ int numpy_type_num(ActionDtype dtype) {
   return -1;
 }
 
-py::dtype numpy_dtype(ActionDtype dtype) {
-  switch (dtype) {
-    case ActionDtype::int64:
-      return py::dtype::of<int64_t>();
-    case ActionDtype::float32:
-      return py::dtype::of<float>();
-    case ActionDtype::float64:
-      return py::dtype::of<double>();
-  }
-  return py::dtype::of<int64_t>();
-}
+py::dtype numpy_dtype(ActionDtype dtype) { return py::dtype(numpy_type_num(dtype)); }
 
 ActionDtype action_dtype_from(const py::dtype& dtype) {
   if (dtype.equal(py::dtype::of<int64_t>())) return ActionDtype::int64;
