@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 from replaycore import _validation as check
 from replaycore._extension import _core
 from replaycore.batch import Batch, Transitions
-from replaycore.buffers.options import STORAGE_DEFAULTS, DEFAULTS
+from replaycore.buffers.options import DEFAULTS, STORAGE_DEFAULTS
 from replaycore.encoders import RandomProjection, StateEncoder
 from replaycore.torch_output import TorchBatch, batch_to_torch  # imports torch only when used
 
@@ -140,9 +140,9 @@ class ReplayBuffer:
     ) -> None:
         """Adds one transition. ``obs`` and ``next_obs`` must have ``obs_shape`` and ``obs_dtype``;
         ``action`` is an integer >= 0 (or, with an ``action_shape``, an array of that shape:
-        integers >= 0, or finite reals for a floating ``action_dtype``), ``reward`` a finite real number, ``terminated`` and
-        ``truncated`` bools. Anything else raises TypeError or ValueError naming the argument,
-        and the buffer is unchanged.
+        integers >= 0, or finite reals for a floating ``action_dtype``), ``reward`` a finite
+        real number, ``terminated`` and ``truncated`` bools. Anything else raises TypeError or
+        ValueError naming the argument, and the buffer is unchanged.
 
         ``terminated`` marks a true end of episode (the value of ``next_obs`` is 0);
         ``truncated`` marks a time limit, which is not terminal.
