@@ -4,9 +4,10 @@
     python examples/cleanrl_style_dqn.py --game ALE/Breakout-v5 --buffer uer --total-timesteps 10000000
 
 MinAtar games get MinAtar's small network; Atari games (``ALE/...``, needs the ``atari``
-extra) the DQN preprocessing of ``replaycore.envs.make_env``, the Nature CNN and a buffer with
-``frame_stack=4``, which stores each of the 84x84 frames once instead of four times (the
-Atari run is for a GPU: 10M steps, as CleanRL's ``dqn_atari.py``).
+extra) the DQN preprocessing of ``replaycore.envs.make_env`` and the Nature CNN, and the buffer
+recognises the (4, 84, 84) frame stacks and stores each 84x84 frame once instead of eight
+times (``frame_stack="auto"``; the Atari run is for a GPU: 10M steps, as CleanRL's
+``dqn_atari.py``).
 
 CleanRL's scripts build ``stable_baselines3.common.buffers.ReplayBuffer(buffer_size,
 obs_space, action_space, device, handle_timeout_termination=False)`` and call
@@ -144,8 +145,6 @@ def main() -> None:
         handle_timeout_termination=False,
         n_step=args.n_step,
         gamma=args.gamma,
-        # Atari's (4, 84, 84) stacks: each frame stored once.
-        frame_stack=envs.single_observation_space.shape[0] if atari else 1,
         **({} if args.buffer in ("uer", "per") else {"encoder": rc.ExactHash()}),
     )
 

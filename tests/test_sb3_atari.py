@@ -1,6 +1,6 @@
-"""SB3's DQN on ALE/Breakout-v5 (SB3's AtariWrapper and VecFrameStack) with every replaycore buffer
-storing frames once (``replay_buffer_kwargs=dict(frame_stack=4)``): a few hundred steps each, the
-stored stacks checked against what SB3 hands the buffer."""
+"""SB3's DQN on ALE/Breakout-v5 (SB3's AtariWrapper and VecFrameStack) with every replaycore buffer,
+which stores the stacks one frame at a time without being told (``frame_stack="auto"``): 2,000
+steps each, the stored stacks checked against what SB3 hands the buffer."""
 
 import numpy as np
 import pytest
@@ -28,7 +28,7 @@ def breakout():
 
 @pytest.mark.parametrize("name", list(SB3_BUFFERS))
 def test_sb3_dqn_on_breakout_stores_each_frame_once(name):
-    options = {"frame_stack": 4, **({"encoder": rc.ExactHash} if name not in ("uer", "per") else {})}
+    options = {"encoder": rc.ExactHash} if name not in ("uer", "per") else {}  # frame_stack: "auto"
     model = DQN(
         "CnnPolicy",
         breakout(),
@@ -57,3 +57,20 @@ def test_sb3_dqn_on_breakout_stores_each_frame_once(name):
     np.testing.assert_array_equal(stored.next_obs[same_episode][:, :3], stored.obs[same_episode][:, 1:])
     samples = model.replay_buffer.sample(8)
     assert tuple(samples.observations.shape) == (8, 4, 84, 84)
+
+
+def test_frame_stacking_is_inferred_for_image_stacks_only():
+    from gymnasium import spaces
+
+    from replaycore.sb3 import UniformReplayBuffer
+    from replaycore.sb3.spaces import stacked_frames
+
+    assert stacked_frames((4, 84, 84), np.dtype(np.uint8)) == (4, 0)
+    assert stacked_frames((84, 84, 4), np.dtype(np.uint8)) == (4, -1)
+    assert stacked_frames((10, 10, 4), np.dtype(np.uint8)) == (1, 0)  # MinAtar's grids: not images
+    assert stacked_frames((4, 84, 84), np.dtype(np.float32)) == (1, 0)
+    assert stacked_frames((1, 84, 84), np.dtype(np.uint8)) == (1, 0)
+    box = spaces.Box(0, 255, (84, 84, 4), np.uint8)
+    assert UniformReplayBuffer(100, box, spaces.Discrete(4), "cpu").replaycore_buffer.frame_axis == -1
+    whole = UniformReplayBuffer(100, box, spaces.Discrete(4), "cpu", frame_stack=1).replaycore_buffer
+    assert whole.frame_stack == 1

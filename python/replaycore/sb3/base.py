@@ -15,7 +15,7 @@ from replaycore.buffers.base import ReplayBuffer as CoreReplayBuffer
 from replaycore.encoders import StateEncoder
 from replaycore.sb3.infos import truncation_flags
 from replaycore.sb3.samples import WeightedReplayBufferSamples
-from replaycore.sb3.spaces import action_layout, observation_layout
+from replaycore.sb3.spaces import action_layout, observation_layout, stacked_frames
 from replaycore.torch_output import to_tensor
 
 # Constructor arguments of the replaycore buffer that this class derives from SB3's arguments.
@@ -51,9 +51,11 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
       ``next_observations`` and ``dones`` are the window's last step's and ``discounts`` is
       ``gamma**m``, which SB3's DQN (and :class:`replaycore.sb3.DQN`) use in the TD target. Pass
       the algorithm's gamma. With ``VecNormalize`` the return is normalized after it is summed.
-    * ``frame_stack`` (and ``frame_axis``): with SB3's ``VecFrameStack`` (observations
-      ``(4, 84, 84)`` once SB3 has transposed them to channels first), ``frame_stack=4`` stores
-      each frame once instead of the 8 copies SB3 keeps; every sample is still exact.
+    * ``frame_stack`` (and ``frame_axis``), default ``"auto"``: image stacks, as SB3's
+      ``VecFrameStack`` makes them (``(4, 84, 84)`` once SB3 has transposed them to channels
+      first), are stored one frame at a time instead of the 8 copies SB3 keeps; every sample is
+      still exact (:func:`replaycore.sb3.spaces.stacked_frames` says which observations count
+      as stacks). Pass ``frame_stack=1`` to store whole observations.
     * ``seed`` (default ``None``): seeds replaycore's sampling RNG. ``None`` draws it from
       numpy's global RNG, which SB3 seeds with the algorithm's ``seed``, so ``DQN(seed=...)``
       runs are reproducible as with SB3's own buffer.
@@ -95,6 +97,8 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         self.handle_timeout_termination = bool(handle_timeout_termination)
         if options.get("seed") is None:
             options["seed"] = int(np.random.randint(0, 2**63 - 1, dtype=np.int64))
+        if options.get("frame_stack", "auto") == "auto":
+            options["frame_stack"], options["frame_axis"] = stacked_frames(self.stored_obs_shape, self.stored_obs_dtype)
         encoder = _build_encoder(options.pop("encoder", None))
         # The options minus the encoder, which the replaycore buffer holds (and pickles).
         self.options = options

@@ -63,6 +63,29 @@ def observation_layout(space: spaces.Space) -> tuple[tuple[int, ...], np.dtype]:
     )
 
 
+# Image stacks: a few frames (a frame stacker's k) of at least SB3's smallest CnnPolicy image.
+_MAX_STACKED_FRAMES = 8
+_MIN_IMAGE_SIDE = 36
+
+
+def stacked_frames(obs_shape: tuple[int, ...], obs_dtype: np.dtype) -> tuple[int, int]:
+    """``(frame_stack, frame_axis)`` for observations of this layout: uint8 images of 2 to 8
+    channels, first (``(k, H, W)``, axis 0) or last (``(H, W, k)``, axis -1), with H and W at
+    least 36, are stored as k frames; anything else whole, ``(1, 0)``.
+
+    Treating channels that are not a frame stack (an RGB image) as frames stays exact and
+    costs what storing whole observations costs: each frame that does not repeat is stored.
+    """
+    if np.dtype(obs_dtype) != np.uint8 or len(obs_shape) != 3:
+        return 1, 0
+    first, *_, last = obs_shape
+    if 2 <= first <= _MAX_STACKED_FRAMES and min(obs_shape[1:]) >= _MIN_IMAGE_SIDE:
+        return first, 0
+    if 2 <= last <= _MAX_STACKED_FRAMES and min(obs_shape[:2]) >= _MIN_IMAGE_SIDE:
+        return last, -1
+    return 1, 0
+
+
 def action_layout(space: spaces.Space) -> tuple[tuple[int, ...], np.dtype]:
     """The ``(action_shape, action_dtype)`` replaycore stores actions of ``space`` with.
 
