@@ -100,9 +100,6 @@ void TransitionRing::load_priorities(Reader& in) {
   for (int64_t slot = 0; slot < at_.size; ++slot) record(slot).priority = priorities[static_cast<size_t>(slot)];
 }
 
-// The frame format, whichever the layout: size, total, the next_obs frame references, the
-// scalar columns, the pool (its frames, its free list, the frames in use), the obs frame of
-// every live transition, then the provisional next_obs frames no later obs shares yet.
 int64_t TransitionRing::nbytes() const {
   // One record per slot (per frame unit in the frame layout, whose units hold them), then the
   // observations (frames, pool, references) and the side column of actions.
@@ -110,14 +107,51 @@ int64_t TransitionRing::nbytes() const {
   return records + observation_bytes() + static_cast<int64_t>(wide_actions_.size());
 }
 
+void TransitionRing::save_scalars(Writer& out) const {
+  write_column<int64_t>(out, [](const TransitionRecord& r) { return r.action; });
+  write_column<float>(out, [](const TransitionRecord& r) { return r.reward; });
+  write_column<uint8_t>(out, [](const TransitionRecord& r) { return r.terminated; });
+  write_column<uint8_t>(out, [](const TransitionRecord& r) { return r.truncated; });
+}
+
+TransitionRing::ScalarColumns TransitionRing::load_scalars(Reader& in) const {
+  ScalarColumns columns{in.vector<int64_t>(), in.vector<float>(), in.vector<uint8_t>(), in.vector<uint8_t>()};
+  const size_t cap = static_cast<size_t>(at_.capacity);
+  if (columns.actions.size() != cap || columns.rewards.size() != cap || columns.terminated.size() != cap ||
+      columns.truncated.size() != cap) {
+    Reader::fail("the transition ring does not match the buffer's capacity");
+  }
+  return columns;
+}
+
+void TransitionRing::ScalarColumns::copy_to(TransitionRecord& record, int64_t slot) const {
+  const size_t i = static_cast<size_t>(slot);
+  record.action = actions[i];
+  record.reward = rewards[i];
+  record.terminated = terminated[i];
+  record.truncated = truncated[i];
+}
+
+void TransitionRing::restore_positions(int64_t size, uint64_t total) {
+  if (size < 0 || size > at_.capacity || total < static_cast<uint64_t>(size)) {
+    Reader::fail("the transition ring does not match the buffer's capacity");
+  }
+  at_.size = size;
+  at_.total = total;
+  at_.oldest_slot = at_.oldest_index() % static_cast<uint64_t>(at_.capacity);
+  at_.oldest_frame = at_.oldest_index() % static_cast<uint64_t>(at_.num_frames);
+}
+
+// The inline and frame layouts write the frame format: size, total, the next_obs frame
+// references, the scalar columns, the pool (its frames, its free list, the frames in use), the
+// obs frame of every live transition, then the provisional next_obs frames no later obs shares
+// yet. The stacked layout writes size, total, the scalar columns, then its frames and their
+// references. Every layout ends with the side column of wide actions.
 void TransitionRing::save(Writer& out) const {
   out.value(at_.size);
   out.value(at_.total);
-  if (stacked_) {  // the scalar columns, then the frames and their references
-    write_column<int64_t>(out, [](const TransitionRecord& r) { return r.action; });
-    write_column<float>(out, [](const TransitionRecord& r) { return r.reward; });
-    write_column<uint8_t>(out, [](const TransitionRecord& r) { return r.terminated; });
-    write_column<uint8_t>(out, [](const TransitionRecord& r) { return r.truncated; });
+  if (stacked_) {
+    save_scalars(out);
     stacked_layout_.save(at_, out);
     save_wide_actions(out);
     return;
@@ -129,10 +163,7 @@ void TransitionRing::save(Writer& out) const {
   } else {
     write_column<int64_t>(out, [](const TransitionRecord& r) { return r.next_frame; });
   }
-  write_column<int64_t>(out, [](const TransitionRecord& r) { return r.action; });
-  write_column<float>(out, [](const TransitionRecord& r) { return r.reward; });
-  write_column<uint8_t>(out, [](const TransitionRecord& r) { return r.terminated; });
-  write_column<uint8_t>(out, [](const TransitionRecord& r) { return r.truncated; });
+  save_scalars(out);
   if (inline_) {
     out.vector(image.pool);
     out.vector(std::vector<int64_t>{});  // no free pool frames
@@ -160,33 +191,6 @@ void TransitionRing::save(Writer& out) const {
   save_wide_actions(out);
 }
 
-void TransitionRing::load_stacked(Reader& in, int64_t size, uint64_t total) {
-  auto actions = in.vector<int64_t>();
-  auto rewards = in.vector<float>();
-  auto terminated = in.vector<uint8_t>();
-  auto truncated = in.vector<uint8_t>();
-  const size_t cap = static_cast<size_t>(at_.capacity);
-  if (size < 0 || size > at_.capacity || total < static_cast<uint64_t>(size) || actions.size() != cap ||
-      rewards.size() != cap || terminated.size() != cap || truncated.size() != cap) {
-    Reader::fail("the transition ring does not match the buffer's capacity");
-  }
-  at_.size = size;
-  at_.total = total;
-  at_.oldest_slot = at_.oldest_index() % static_cast<uint64_t>(at_.capacity);
-  at_.oldest_frame = at_.oldest_index() % static_cast<uint64_t>(at_.num_frames);
-  for (int64_t slot = 0; slot < size; ++slot) {
-    const size_t i = static_cast<size_t>(slot);
-    TransitionRecord& loaded = stacked_layout_.record(slot);
-    loaded = TransitionRecord{};
-    loaded.action = actions[i];
-    loaded.reward = rewards[i];
-    loaded.terminated = terminated[i];
-    loaded.truncated = truncated[i];
-  }
-  stacked_layout_.load(at_, in);
-  load_wide_actions(in);
-}
-
 void TransitionRing::save_wide_actions(Writer& out) const {
   if (wide_actions()) out.bytes(wide_actions_.data(), static_cast<size_t>(at_.size * action_bytes_));
 }
@@ -199,21 +203,23 @@ void TransitionRing::load(Reader& in) {
   const int64_t size = in.value<int64_t>();
   const uint64_t total = in.value<uint64_t>();
   if (stacked_) {
-    load_stacked(in, size, total);
+    const ScalarColumns scalars = load_scalars(in);
+    restore_positions(size, total);
+    for (int64_t slot = 0; slot < size; ++slot) {
+      TransitionRecord& loaded = stacked_layout_.record(slot);
+      loaded = TransitionRecord{};
+      scalars.copy_to(loaded, slot);
+    }
+    stacked_layout_.load(at_, in);
+    load_wide_actions(in);
     return;
   }
   auto next_frame = in.vector<int64_t>();
-  auto actions = in.vector<int64_t>();
-  auto rewards = in.vector<float>();
-  auto terminated = in.vector<uint8_t>();
-  auto truncated = in.vector<uint8_t>();
+  const ScalarColumns scalars = load_scalars(in);
   auto pool = in.vector<uint8_t>();
   auto free_pool_frames = in.vector<int64_t>();
   const int64_t pooled_in_use = in.value<int64_t>();
-  const size_t cap = static_cast<size_t>(at_.capacity);
-  if (size < 0 || size > at_.capacity || total < static_cast<uint64_t>(size) || next_frame.size() != cap ||
-      actions.size() != cap || rewards.size() != cap || terminated.size() != cap || truncated.size() != cap ||
-      pool.size() % static_cast<size_t>(frame_bytes_) != 0) {
+  if (next_frame.size() != static_cast<size_t>(at_.capacity) || pool.size() % static_cast<size_t>(frame_bytes_) != 0) {
     Reader::fail("the transition ring does not match the buffer's capacity or observation size");
   }
   const int64_t pool_frames = static_cast<int64_t>(pool.size()) / frame_bytes_;
@@ -222,19 +228,12 @@ void TransitionRing::load(Reader& in) {
       Reader::fail("a next_obs refers to a missing frame");
     }
   }
-  at_.size = size;
-  at_.total = total;
-  at_.oldest_slot = at_.oldest_index() % static_cast<uint64_t>(at_.capacity);
-  at_.oldest_frame = at_.oldest_index() % static_cast<uint64_t>(at_.num_frames);
+  restore_positions(size, total);
   for (int64_t slot = 0; slot < at_.size; ++slot) {  // a slot never filled has no record
-    const size_t i = static_cast<size_t>(slot);
     TransitionRecord& loaded =
         inline_ ? record(slot) : frame_layout_.new_record(at_.live_frame(at_.index_of_slot(slot)));
-    loaded.next_frame = static_cast<int32_t>(next_frame[i]);
-    loaded.action = actions[i];
-    loaded.reward = rewards[i];
-    loaded.terminated = terminated[i];
-    loaded.truncated = truncated[i];
+    loaded.next_frame = static_cast<int32_t>(next_frame[static_cast<size_t>(slot)]);
+    scalars.copy_to(loaded, slot);
   }
   // The ring frames the checkpoint holds: into the frame ring, or, inline, into a temporary
   // one that the lines then copy their obs and next_obs from.

@@ -175,7 +175,17 @@ class TransitionRing {
   }
   template <typename T, typename Field>
   void write_column(Writer& out, Field field) const;
-  void load_stacked(Reader& in, int64_t size, uint64_t total);
+  // The scalar columns of a checkpoint (one entry per slot) and the positions it states.
+  struct ScalarColumns {
+    std::vector<int64_t> actions;
+    std::vector<float> rewards;
+    std::vector<uint8_t> terminated;
+    std::vector<uint8_t> truncated;
+    void copy_to(TransitionRecord& record, int64_t slot) const;
+  };
+  void save_scalars(Writer& out) const;
+  ScalarColumns load_scalars(Reader& in) const;  // fails unless each column has capacity entries
+  void restore_positions(int64_t size, uint64_t total);
   // The side column of actions larger than a record holds (live slots only), at the end of the
   // ring's section; nothing when actions fit the records.
   void save_wide_actions(Writer& out) const;
