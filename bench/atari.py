@@ -34,7 +34,7 @@ import time
 
 import numpy as np
 
-from bench.compare_peers import REPO_ROOT, call_runner, machine, summarise, time_blocks
+from bench.compare_peers import REPO_ROOT, args_runner, call_runner, machine, summarise, time_blocks
 from bench.memory import _status_bytes
 from bench.workload import BATCH
 
@@ -231,23 +231,11 @@ def speed(args, tape: Tape) -> dict:
         buffer, _, _ = build(layout, args.speed_capacity // 4)
         fill(tape, layout, buffer.add_batch, args.speed_capacity // 4)
         obs, action, reward, next_obs, terminated, truncated = tape.chunk(args.speed_capacity // 4, 4000)
-        step = [0]
-
-        def add_one(
-            buffer=buffer,
-            obs=obs,
-            action=action,
-            reward=reward,
-            next_obs=next_obs,
-            terminated=terminated,
-            truncated=truncated,
-            step=step,
-        ):
-            i = step[0] % len(action)
-            step[0] += 1
-            buffer.add(obs[i], int(action[i]), float(reward[i]), next_obs[i], bool(terminated[i]), bool(truncated[i]))
-
-        cases.append((f"add.{layout}", call_runner(add_one), 400))
+        one_transitions = [
+            (obs[i], int(action[i]), float(reward[i]), next_obs[i], bool(terminated[i]), bool(truncated[i]))
+            for i in range(len(action))
+        ]
+        cases.append((f"add.{layout}", args_runner(buffer.add, one_transitions), 400))
     times = {name: [] for name, _, _ in cases}
     order = random.Random(0)
     for r in range(args.rounds):
