@@ -47,7 +47,7 @@ phase_minatar() {
 
 phase_ablation() {
   # The TER code's time-out semantics on lava-hard (one seed of UER and USR).
-  replaycore sweep --envs lava-hard --buffers uer,usr --seeds 1 --protocol cpu --workers "$WORKERS" \
+  replaycore sweep --envs lava-hard --buffers uer,usr --seeds 1, --protocol cpu --workers "$WORKERS" \
       --steps "$LAVA_HARD_STEPS" --set timeout_is_terminal=true --out results/ablations/timeout-terminal
   replaycore collect results/ablations/timeout-terminal --out results/ablations/timeout-terminal
 }

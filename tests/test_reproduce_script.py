@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from replaycore.cli import build_parser
+
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "reproduce_chapter5.sh"
 pytestmark = pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
 
@@ -34,6 +36,11 @@ def option(call, name):
     return call[call.index(name) + 1]
 
 
+def seeds(call):
+    """The seeds a recorded sweep runs, read by the real command line (``1`` is a count)."""
+    return build_parser().parse_args(call).seeds
+
+
 def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
     done, calls = run(tmp_path, workers=3)
     assert done.returncode == 0, done.stderr
@@ -44,7 +51,7 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
     covered = {
         (env, buffer, option(c, "--out"))
         for c in grid
-        if option(c, "--seeds") == "0,1,2"
+        if seeds(c) == [0, 1, 2]
         for env in option(c, "--envs").split(",")
         for buffer in option(c, "--buffers").split(",")
     }
@@ -55,10 +62,13 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
     # lava-hard runs 500k steps, its pilots (UER and USR, seed 0) first.
     hard = [c for c in grid if "lava-hard" in option(c, "--envs")]
     assert all(option(c, "--steps") == "500000" for c in hard)
-    assert option(hard[0], "--buffers") == "uer,usr" and option(hard[0], "--seeds") == "0,"
-    # The ablation: the TER code's time-out semantics, in a tree of its own.
+    assert option(hard[0], "--buffers") == "uer,usr" and seeds(hard[0]) == [0]
+    # The ablation: the TER code's time-out semantics on lava-hard, UER and USR, seed 1 (to set
+    # beside the grid's seed-1 runs), in a tree of its own.
     (ablation,) = [c for c in sweeps if "timeout_is_terminal=true" in c]
     assert option(ablation, "--out") == "results/ablations/timeout-terminal"
+    assert option(ablation, "--buffers") == "uer,usr" and seeds(ablation) == [1]
+    assert option(ablation, "--steps") == "500000"
     collected = {c[1] for c in calls if c[0] == "collect"}
     assert collected == {"results/minigrid", "results/minatar", "results/ablations/timeout-terminal"}
     reports = {(c[1], option(c, "--out")) for c in calls if c[0] == "report"}
