@@ -2,6 +2,7 @@
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -124,8 +125,6 @@ def test_collect_keeps_the_small_files_and_reduces_the_counters(sweep, tmp_path,
 
 
 def test_collect_in_place_only_adds_the_reduced_files(sweep, tmp_path, capsys):
-    import shutil
-
     runs = tmp_path / "runs"
     shutil.copytree(sweep, runs)
     assert main(["collect", str(runs), "--out", str(runs)]) == 0
@@ -171,3 +170,24 @@ def test_report_writes_the_figures_and_tables(sweep, tmp_path, capsys):
     claims = (out / "claims.md").read_text()
     assert claims.count("### Claim") == 1 and "### Claim 5" in claims
     assert "**inconclusive**" in claims and "umaze per (0 of 2 seeds)" in claims
+
+
+def test_report_restricts_to_the_named_envs(sweep, tmp_path, capsys):
+    results, out = tmp_path / "results", tmp_path / "report"
+    assert main(["collect", str(sweep), "--out", str(results)]) == 0
+    # A second env in the tree: one run of UER, relabelled.
+    other = results / "simple-crossing" / "uer" / "seed_0"
+    shutil.copytree(results / "umaze" / "uer" / "seed_0", other)
+    config = json.loads((other / "config.json").read_text())
+    (other / "config.json").write_text(json.dumps({**config, "env": "simple-crossing"}))
+    assert main(["report", str(results), "--out", str(out), "--envs", "umaze"]) == 0
+    assert (out / "curves_umaze.png").exists() and not (out / "curves_simple-crossing.png").exists()
+    assert "simple-crossing" not in (out / "summary.md").read_text() + (out / "runs.md").read_text()
+    assert "4 runs with a speed.json" in (out / "runs.md").read_text()
+    capsys.readouterr()
+    # Without --envs both are reported; an env with no finished run there is refused by name.
+    assert main(["report", str(results), "--out", str(tmp_path / "all")]) == 0
+    assert (tmp_path / "all" / "curves_simple-crossing.png").exists()
+    assert main(["report", str(results), "--out", str(tmp_path / "bad"), "--envs", "umaze,breakout"]) == 2
+    error = capsys.readouterr().err
+    assert "envs:" in error and "got breakout" in error and "simple-crossing, umaze" in error

@@ -175,6 +175,9 @@ def _register_results(subparsers) -> None:
         "--threshold", type=float, default=0.0, help="return level for 'first step mean >= threshold' (default: 0)"
     )
     report.add_argument("--format", default="png", help="figure format (default: png)")
+    report.add_argument(
+        "--envs", type=csv_list, default=None, help="comma-separated environments to report (default: all in RESULTS)"
+    )
     report.set_defaults(run=run_report)
     requires_extra(report, "analysis", ("matplotlib",))
 
@@ -197,7 +200,7 @@ def run_report(args: argparse.Namespace) -> int:
     from replaycore.experiments.report import write_report
 
     try:
-        written = write_report(args.results, args.out, threshold=args.threshold, fmt=args.format)
+        written = write_report(args.results, args.out, threshold=args.threshold, fmt=args.format, envs=args.envs)
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -32,7 +32,7 @@ import math
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Collection, Sequence
 
 import numpy as np
 
@@ -251,8 +251,9 @@ def summary_markdown(rows: Sequence[ReportRow]) -> str:
     return "\n".join(lines)
 
 
-def runs_markdown(root: Path, threshold: float) -> str:
-    """One row per run under ``root``: its own evaluations, not a mean over seeds."""
+def runs_markdown(root: Path, threshold: float, envs: Collection[str] | None = None) -> str:
+    """One row per run under ``root`` (of ``envs`` only, when given): its own evaluations, not
+    a mean over seeds."""
     lines = [
         "| env | buffer | seed | steps | final eval return | best eval return (step) | "
         f"first eval >= {threshold:g} | final training return (last 100 episodes) | CPU seconds |",
@@ -263,6 +264,8 @@ def runs_markdown(root: Path, threshold: float) -> str:
         if not (metrics.parent / "done.json").exists():
             continue
         info = json.loads((metrics.parent / "config.json").read_text())
+        if envs is not None and info["env"] not in envs:
+            continue
         with open(metrics, newline="") as handle:
             rows = list(csv.DictReader(handle))
         speed = metrics.parent / "speed.json"
@@ -288,12 +291,31 @@ def runs_markdown(root: Path, threshold: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_report(results: str | Path, out: str | Path, *, threshold: float = 0.0, fmt: str = "png") -> list[Path]:
-    """Writes every figure and table of the report; returns the paths written."""
+def write_report(
+    results: str | Path,
+    out: str | Path,
+    *,
+    threshold: float = 0.0,
+    fmt: str = "png",
+    envs: Sequence[str] | None = None,
+) -> list[Path]:
+    """Writes every figure and table of the report; returns the paths written.
+
+    ``envs`` restricts every figure, table and claim to those environments of the tree (for
+    example the games whose grid is complete while others are still running).
+    """
     results, out = Path(results), Path(out)
     # Finished runs only: a run still in progress under the same tree (a sweep run in place)
     # would cut every band to its few evaluations and is not in a committed tree anyway.
     curves = [c for c in load_curves(results) if c.finished]
+    if envs is not None:
+        missing = sorted(set(envs) - {c.env for c in curves})
+        if missing:
+            found = ", ".join(sorted({c.env for c in curves})) or "none"
+            raise ValueError(
+                f"envs: expected environments with finished runs under {results} ({found}), got {', '.join(missing)}"
+            )
+        curves = [c for c in curves if c.env in envs]
     bands: list[SeedBand] = seed_bands(curves)
     if not bands:
         raise ValueError(f"results: no finished run (config.json, metrics.csv, done.json) under {results}")
@@ -303,7 +325,7 @@ def write_report(results: str | Path, out: str | Path, *, threshold: float = 0.0
             f"results: expected one setting per environment (only the seed differing), found runs that "
             f"differ in {'; '.join(variants)}; report each setting from its own directory"
         )
-    series = load_sampling(results)
+    series = [s for s in load_sampling(results) if envs is None or s.env in envs]
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for env in sorted({b.env for b in bands}):
@@ -325,7 +347,7 @@ def write_report(results: str | Path, out: str | Path, *, threshold: float = 0.0
                 + [f"{row.late_return:.6f}", f"{during:.6f}", f"{end:.6f}"]
             )
     (out / "summary.md").write_text(summary_markdown(rows))
-    (out / "runs.md").write_text(runs_markdown(results, threshold))
+    (out / "runs.md").write_text(runs_markdown(results, threshold, envs))
     written += [out / "summary.csv", out / "summary.md", out / "runs.md"]
     entropies = {(s.env, s.buffer, s.seed): s.normalized_entropy for s in series}
     runs = run_stats(curves, entropies)
