@@ -55,6 +55,9 @@ phase_ablation() {
 phase_report() {
   replaycore report results/minigrid --out docs/figures/reproduction/minigrid
   replaycore report results/minatar --out docs/figures/reproduction/minatar
+  # The ablation's runs beside the grid's runs of the same buffers and seed.
+  replaycore plot results/minigrid/lava-hard/uer/seed_1 results/minigrid/lava-hard/usr/seed_1 \
+      results/ablations/timeout-terminal --out docs/figures/reproduction/timeout-terminal
 }
 
 phases=("$@")

@@ -76,11 +76,18 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
         ("results/minigrid", "docs/figures/reproduction/minigrid"),
         ("results/minatar", "docs/figures/reproduction/minatar"),
     }
+    (plot,) = [c for c in calls if c[0] == "plot"]
+    assert plot[1:4] == [
+        "results/minigrid/lava-hard/uer/seed_1",
+        "results/minigrid/lava-hard/usr/seed_1",
+        "results/ablations/timeout-terminal",
+    ]
+    assert option(plot, "--out") == "docs/figures/reproduction/timeout-terminal"
 
 
 def test_phases_run_alone_and_an_unknown_phase_is_refused(tmp_path):
     done, calls = run(tmp_path, "report")
-    assert done.returncode == 0 and [c[0] for c in calls] == ["report", "report"]
+    assert done.returncode == 0 and [c[0] for c in calls] == ["report", "report", "plot"]
     done, calls = run(tmp_path / "unknown", "lava")
     assert done.returncode == 2 and not calls
     assert "unknown phase 'lava'" in done.stderr
