@@ -97,7 +97,7 @@ def test_claim_1_is_not_held_when_uer_solves_lava_hard():
 def test_a_missing_seed_leaves_the_claim_inconclusive_however_clear_the_rest():
     complete = lava_hard([-300] * 3, [-310] * 3, [250, 260, 270], [300, 290, 280], [200, 210, 220])
     result = evaluate(CLAIM[1], complete[:-1], 3)  # USAR seed 2 missing
-    assert result.verdict == "inconclusive" and result.missing == ["lava-hard usar (2 of 3 seeds)"]
+    assert result.verdict == "inconclusive" and result.missing == ["lava-hard usar (2 of 3 seeds finished)"]
     # Counted complete (a tree of 2 seeds), it is still undecided: 2 seeds of USAR against 3 of
     # UER separate completely at p = 1/C(5, 2) = 0.1 at best.
     two = evaluate(CLAIM[1], complete[:-1], 2)

@@ -169,7 +169,7 @@ def test_report_writes_the_figures_and_tables(sweep, tmp_path, capsys):
     # U-maze, and it waits for PER's runs.
     claims = (out / "claims.md").read_text()
     assert claims.count("### Claim") == 1 and "### Claim 5" in claims
-    assert "**inconclusive**" in claims and "umaze per (0 of 2 seeds)" in claims
+    assert "**inconclusive**" in claims and "umaze per (0 of 2 seeds finished)" in claims
 
 
 def test_report_restricts_to_the_named_envs(sweep, tmp_path, capsys):

@@ -185,7 +185,7 @@ class ClaimResult:
     claim: Claim
     verdict: str
     envs: list[str]  # the claim's envs that the runs hold
-    missing: list[str]  # "(env) (buffer) (k of n seeds)" for each incomplete cell of those envs
+    missing: list[str]  # "(env) (buffer) (k of n seeds finished)" for each incomplete cell of those envs
     not_run: list[str]  # the claim's envs with no run at all
     comparisons: list[ComparisonResult] = field(default_factory=list)
     conditions: list[ConditionResult] = field(default_factory=list)
@@ -371,7 +371,7 @@ def evaluate(claim: Claim, runs: Sequence[RunStats], seeds: int) -> ClaimResult 
     # Completeness is judged on the claim's envs that the tree holds; the others are listed as
     # not run (a MinAtar tree of three games gives claim 3 a verdict on those three).
     missing = [
-        f"{env} {buffer} ({len(groups.get((env, buffer), []))} of {seeds} seeds)"
+        f"{env} {buffer} ({len(groups.get((env, buffer), []))} of {seeds} seeds finished)"
         for env in envs
         for buffer in claim.buffers
         if len(groups.get((env, buffer), [])) < seeds
