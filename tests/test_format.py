@@ -1,6 +1,6 @@
 """The sources keep their style: ruff's lint checks and ruff format for Python (pyproject.toml's
-[tool.ruff]), clang-format (.clang-format) for the C++ core and bindings. Reformat with
-`ruff format` and `clang-format -i`."""
+[tool.ruff]), mypy over the package (it ships py.typed; [tool.mypy]), clang-format
+(.clang-format) for the C++ core and bindings. Reformat with `ruff format` and `clang-format -i`."""
 
 from __future__ import annotations
 
@@ -31,6 +31,14 @@ def test_python_is_ruff_formatted():
         [sys.executable, "-m", "ruff", "format", "--check", *PYTHON_PATHS], cwd=ROOT, capture_output=True, text=True
     )
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_package_type_checks(tmp_path):
+    pytest.importorskip("mypy")
+    result = subprocess.run(
+        [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path)], cwd=ROOT, capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stdout[-4000:] + result.stderr
 
 
 def test_cpp_is_clang_formatted():

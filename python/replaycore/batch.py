@@ -26,7 +26,7 @@ class Batch(NamedTuple):
     next_obs: np.ndarray
     terminated: np.ndarray
     weight: np.ndarray
-    index: np.ndarray
+    index: np.ndarray  # type: ignore[assignment]  # shadows tuple.index; the name the buffer API uses
     discount: np.ndarray | None = None
 
 

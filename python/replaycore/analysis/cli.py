@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from typing import Any
 from pathlib import Path
 
 from replaycore.cli_arguments import missing_extra_message, positive_int, requires_extra, unknown_env_message
@@ -179,7 +180,7 @@ class _PhaseBars:
         self.collect = tqdm(
             total=config.transitions, unit="transition", desc=f"collect {name}", disable=disable, file=sys.stderr
         )
-        self.replay = None
+        self.replay: Any = None  # the replay bar, opened when the collection ends
 
     def collected(self, n: int) -> None:
         self.collect.update(n)

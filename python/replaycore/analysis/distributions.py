@@ -21,9 +21,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:  # pragma: no cover
-    from replaycore.buffers.base import ReplayBuffer
+    from replaycore.buffers.base import CountKind, ReplayBuffer
 
-KINDS: tuple[str, ...] = ("transition", "state", "state_action")
+KINDS: tuple[CountKind, ...] = ("transition", "state", "state_action")
 
 
 def _as_counts(counts: ArrayLike) -> np.ndarray:

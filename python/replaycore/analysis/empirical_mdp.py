@@ -63,7 +63,7 @@ class EmpiricalMDP:
         self._pair = pair
         self._pair_count = np.bincount(pair, minlength=self.num_states * self.num_actions)
         self.seen = (self._pair_count > 0).reshape(self.num_states, self.num_actions)
-        self.has_data = self.seen.any(axis=1)
+        self.has_data = np.asarray(self.seen.any(axis=1))
         self.start_states = np.unique(self.state[np.asarray(start, dtype=bool)])
         # Model for rollouts: the first recorded outcome of each pair (row order).
         first = np.full(self.num_states * self.num_actions, -1, dtype=np.int64)

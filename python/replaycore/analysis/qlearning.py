@@ -26,10 +26,10 @@ class TabularQLearner:
         if not 0.0 < learning_rate <= 1.0:
             raise ValueError(f"learning_rate: expected a value in (0, 1], got {learning_rate}")
         self.seen = seen
-        self.has_data = seen.any(axis=1)
+        self.has_data = np.asarray(seen.any(axis=1))
         self.gamma = float(gamma)
         self.learning_rate = float(learning_rate)
-        self.q = np.zeros(seen.shape, dtype=np.float64)
+        self.q: np.ndarray = np.zeros(seen.shape, dtype=np.float64)
         self.updates = 0
 
     @property

@@ -34,6 +34,7 @@ from replaycore.analysis.distributions import KINDS, DistributionStats, describe
 from replaycore.analysis.empirical_mdp import EmpiricalMDP
 from replaycore.analysis.experience import Experience, collect_random_experience
 from replaycore.analysis.qlearning import TabularQLearner
+from replaycore.buffers.priorities import PriorityMembers
 from replaycore.observation_modes import check_observation
 
 # Sampler name -> (buffer name, options). "ter" is TER's search alone, with 3 predecessors per
@@ -214,7 +215,8 @@ def run_sampler(
     checkpoints = np.unique(np.linspace(0, config.batches, config.evaluations + 1).astype(int))
     goal_rate = np.full(checkpoints.size, np.nan)
     value_error = np.empty(checkpoints.size)
-    anneal_beta = buffer.has_priorities
+    # PER and mixed TER anneal beta; a pure TER buffer has the member but samples without it.
+    annealed = buffer if isinstance(buffer, PriorityMembers) and buffer.has_priorities else None
     next_checkpoint = 0
     report_every = max(config.batches // 100, 1)
 
@@ -230,8 +232,8 @@ def run_sampler(
             next_checkpoint += 1
         if b == config.batches:
             break
-        if anneal_beta:
-            buffer.beta = 0.4 + 0.6 * b / max(config.batches - 1, 1)
+        if annealed is not None:
+            annealed.beta = 0.4 + 0.6 * b / max(config.batches - 1, 1)
         batch = buffer.sample(config.batch_size)
         index = batch.index  # live indices; with no eviction, index i is row i of the data
         if b == 0 and not np.array_equal(buffer.state_keys(index), mdp.keys[mdp.state[index]]):
@@ -250,7 +252,8 @@ def run_sampler(
     if progress:
         progress(config.batches - (config.batches // report_every) * report_every)
 
-    stats, sorted_counts = {}, {}
+    stats: dict[str, DistributionStats] = {}
+    sorted_counts: dict[str, np.ndarray] = {}
     for kind in KINDS:
         counts = buffer.replay_counts(kind)
         stats[kind] = describe(counts, kind)

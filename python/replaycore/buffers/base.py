@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, cast, overload
 
 import os
 
@@ -165,6 +165,10 @@ class ReplayBuffer:
         self._core.add_batch(obs, action, reward, next_obs, terminated, truncated)
 
     # -- sampling -------------------------------------------------------------------------
+    @overload
+    def sample(self, batch_size: int, device: None = None) -> Batch: ...
+    @overload
+    def sample(self, batch_size: int, device: Any) -> TorchBatch: ...
     def sample(self, batch_size: int, device: Any = None) -> Batch | TorchBatch:
         """Draws ``batch_size`` transitions with this buffer's sampling strategy.
 
@@ -175,7 +179,7 @@ class ReplayBuffer:
         torch tensors on it (:func:`replaycore.torch_output.batch_to_torch`: no copy on the CPU,
         pinned memory and a non-blocking transfer for CUDA); ``index`` stays numpy.
         """
-        batch: Batch = self._core.sample(batch_size)  # a Batch, built by the core (registered above)
+        batch = cast(Batch, self._core.sample(batch_size))  # a Batch, built by the core (registered above)
         return batch if device is None else batch_to_torch(batch, device)
 
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:

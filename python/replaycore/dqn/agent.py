@@ -12,7 +12,7 @@ go back to the buffer as priorities; the target network is a hard copy made by
 from __future__ import annotations
 
 import copy
-from typing import TYPE_CHECKING, Any, NamedTuple, Union
+from typing import TYPE_CHECKING, Any, NamedTuple, Optional, Union
 
 import numpy as np
 import torch
@@ -25,6 +25,10 @@ if TYPE_CHECKING:
 
 # numpy batches, or torch ones from ``buffer.sample(B, device=...)``: both are accepted.
 AnyBatch = Union[Batch, "TorchBatch"]
+# obs, action, reward, next_obs, terminated, weight and discount (None: one-step rows) on the device.
+BatchTensors = tuple[
+    torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, Optional[torch.Tensor]
+]
 
 
 class UpdateResult(NamedTuple):
@@ -87,7 +91,7 @@ class DQNAgent:
         return self.greedy_action(obs)
 
     # -- learning -------------------------------------------------------------------------
-    def _tensors(self, batch: AnyBatch) -> tuple[torch.Tensor, ...]:
+    def _tensors(self, batch: AnyBatch) -> BatchTensors:
         device = self.device
         return (
             torch.as_tensor(batch.obs, device=device),

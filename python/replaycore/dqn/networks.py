@@ -21,6 +21,8 @@ from torch import nn
 
 
 class _ScaledInput(nn.Module):
+    input_offset: torch.Tensor  # a registered buffer (below)
+
     def __init__(self, input_scale: float, input_offset: np.ndarray | float = 0.0) -> None:
         super().__init__()
         self.input_scale = float(input_scale)

@@ -16,6 +16,7 @@ as gymnasium wrappers.
 from __future__ import annotations
 
 import functools
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -65,7 +66,7 @@ class ResizedFullRGB(gym.ObservationWrapper):
     def __init__(self, env: gym.Env, size: int = IMAGE_SIZE, tile_size: int = TILE_SIZE) -> None:
         super().__init__(env)
         self.tile_size = tile_size
-        base = env.unwrapped
+        base: Any = env.unwrapped  # a MiniGridEnv (width, height)
         height, width = base.height * tile_size, base.width * tile_size
         # Nearest neighbour by pixel centres: output pixel i reads input pixel floor((i + .5) * in / out).
         self._rows = ((np.arange(size) + 0.5) * height / size).astype(np.int64)
@@ -85,7 +86,7 @@ class FullSymbolic(gym.ObservationWrapper):
 
         self._full = FullyObsWrapper(env)
         super().__init__(env)
-        self.observation_space = self._full.observation_space["image"]
+        self.observation_space = cast(spaces.Dict, self._full.observation_space)["image"]
 
     def observation(self, observation):
         return np.asarray(self._full.observation(observation)["image"], dtype=np.uint8)
@@ -111,7 +112,7 @@ class ObjectPlanes(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        base = env.unwrapped
+        base: Any = env.unwrapped  # a MiniGridEnv (width, height)
         self._channel = {name: i for i, name in enumerate(PLANE_OBJECTS)}
         self.observation_space = spaces.Box(0, 1, (base.width, base.height, len(PLANE_CHANNELS)), np.uint8)
 

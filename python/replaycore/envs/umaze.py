@@ -115,7 +115,7 @@ class UMazeEnv(gym.Env):
     @property
     def floor_cells(self) -> list[tuple[int, int]]:
         """Every cell the agent can stand on, row-major."""
-        return [tuple(int(v) for v in rc) for rc in np.argwhere(self.grid != WALL)]
+        return [(int(r), int(c)) for r, c in np.argwhere(self.grid != WALL)]
 
     def _cells_with_agent(self, agent: tuple[int, int]) -> np.ndarray:
         cells = self.grid.copy()

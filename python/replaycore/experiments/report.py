@@ -144,6 +144,7 @@ def plot_sorted(series: Sequence[SamplingSeries], env: str, path: Path) -> Path:
     for (_, buffer), members in sorted(groups.items(), key=lambda item: _buffer_rank(item[0][1])):
         run = min(members, key=lambda m: m.seed)
         counts = run.sorted_counts
+        assert counts is not None  # the filter above keeps runs with counts
         axis.plot(
             np.arange(counts.size) / max(counts.size - 1, 1),
             np.maximum(counts, 0.5),

@@ -204,7 +204,9 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
             next_observations=self._tensor(next_obs),
             dones=self._tensor(batch.terminated.astype(np.float32).reshape(-1, 1)),
             rewards=self._tensor(np.asarray(reward, dtype=np.float32)),
-            discounts=None if self.replaycore_buffer.n_step == 1 else self._tensor(batch.discount.reshape(-1, 1)),
+            discounts=None
+            if batch.discount is None or self.replaycore_buffer.n_step == 1
+            else self._tensor(batch.discount.reshape(-1, 1)),
             weights=self._tensor(batch.weight.reshape(-1, 1)),
             indices=batch.index,
         )

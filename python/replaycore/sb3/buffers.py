@@ -26,8 +26,8 @@ from replaycore.sb3.base import ReplaycoreReplayBuffer
 class _PriorityForwarding(ReplaycoreReplayBuffer):
     """``prioritized`` and ``beta`` read from the replaycore buffer (``has_priorities``)."""
 
-    @property  # type: ignore[override]
-    def prioritized(self) -> bool:
+    @property
+    def prioritized(self) -> bool:  # type: ignore[override]  # SB3 has a plain attribute
         return self.replaycore_buffer.has_priorities
 
     @property
@@ -85,7 +85,7 @@ def _generated(core_class: type[ReplayBuffer]) -> type[ReplaycoreReplayBuffer]:
     return type(f"{core_class.__name__}Buffer", (_PriorityForwarding,), namespace)
 
 
-_WRITTEN = {
+_WRITTEN: dict[type[ReplayBuffer], type[ReplaycoreReplayBuffer]] = {
     cls.replaycore_class: cls
     for cls in (
         UniformReplayBuffer,
