@@ -50,6 +50,13 @@ phase_ablation() {
   replaycore sweep --envs lava-hard --buffers uer,usr --seeds 1, --protocol cpu --workers "$WORKERS" \
       --steps "$LAVA_HARD_STEPS" --set timeout_is_terminal=true --out results/ablations/timeout-terminal
   replaycore collect results/ablations/timeout-terminal --out results/ablations/timeout-terminal
+  # PER as the TER code configures pfrl's PrioritizedReplayBuffer (eps 0.01, |TD error| clipped
+  # at 1, weights over the batch's largest), three seeds, on the three MinAtar games, then lava-hard.
+  local per_ter_code=(--set 'buffer_options={"per":{"eps":0.01}}' --set priority_error_max=1
+                      --set weight_normalization=batch --out results/ablations/per-ter-code)
+  BUFFERS=per sweep --envs breakout,asterix,space-invaders "${per_ter_code[@]}"
+  BUFFERS=per sweep --envs lava-hard --steps "$LAVA_HARD_STEPS" "${per_ter_code[@]}"
+  replaycore collect results/ablations/per-ter-code --out results/ablations/per-ter-code
 }
 
 phase_report() {
@@ -58,6 +65,8 @@ phase_report() {
   # The ablation's runs beside the grid's runs of the same buffers and seed.
   replaycore plot results/minigrid/lava-hard/uer/seed_1 results/minigrid/lava-hard/usr/seed_1 \
       results/ablations/timeout-terminal --out docs/figures/reproduction/timeout-terminal
+  replaycore plot results/minatar/{breakout,asterix,space-invaders}/per results/minigrid/lava-hard/per \
+      results/ablations/per-ter-code --out docs/figures/reproduction/per-ter-code
 }
 
 phases=("$@")

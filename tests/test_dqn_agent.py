@@ -179,6 +179,10 @@ def test_train_config_checks_and_overrides():
         TrainConfig(gamma=1.5)
     with pytest.raises(ValueError, match="optimizer"):
         TrainConfig(optimizer="sgd")
+    with pytest.raises(ValueError, match="priority_error_max: expected a positive number or None, got 0"):
+        TrainConfig(priority_error_max=0)
+    with pytest.raises(ValueError, match="weight_normalization: expected one of .*'batch'.*, got 'max'"):
+        TrainConfig(weight_normalization="max")
     assert TrainConfig.from_dict(config.to_dict()) == config
 
 

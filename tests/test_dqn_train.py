@@ -137,6 +137,45 @@ def test_timeout_is_terminal_stores_time_limits_as_terminal(tmp_path, timeout_is
     assert stored.terminated[~stored.truncated].sum() > 0
 
 
+@pytest.mark.parametrize("error_max", [None, 0.05])
+def test_priority_error_max_clips_the_errors_priorities_come_from(tmp_path, error_max):
+    import replaycore as rc
+    from replaycore.dqn.checkpoint import BUFFER_FILE, checkpoint_dir
+
+    config = TINY.replace(checkpoint_every=600, priority_error_max=error_max)
+    train(chain_factory(), "per", config, out_dir=tmp_path, seed=0, stop_at_step=600)
+    buffer = rc.load(checkpoint_dir(tmp_path) / BUFFER_FILE)
+    priorities = buffer.priorities(np.arange(buffer.oldest_index, buffer.total_added))
+    eps = buffer.eps
+    # A replayed transition's priority is |error| + eps; one never replayed keeps the largest
+    # priority seen so far, 1.0 at first (no clipped error reaches it).
+    replayed = priorities[priorities != 1.0]
+    assert replayed.size > 100
+    if error_max is None:
+        assert np.any(replayed > 0.05 + eps)  # unclipped errors do exceed the clip used below
+    else:
+        assert np.all(replayed <= error_max + eps + 1e-12) and np.any(replayed > 0.9 * error_max)
+
+
+@pytest.mark.parametrize("normalization", ["memory", "batch"])
+def test_weight_normalization_divides_by_the_batch_or_the_memory_maximum(tmp_path, monkeypatch, normalization):
+    from replaycore.dqn.agent import DQNAgent
+
+    seen = []
+    update = DQNAgent.update
+    monkeypatch.setattr(
+        DQNAgent, "update", lambda agent, batch: seen.append(batch.weight.copy()) or update(agent, batch)
+    )
+    config = TINY.replace(total_steps=600, eval_every=600, eval_episodes=1, weight_normalization=normalization)
+    train(chain_factory(), "per", config, out_dir=tmp_path, seed=0)
+    largest = np.array([w.max() for w in seen])
+    assert len(seen) > 100 and np.all(largest <= 1.0 + 1e-6)
+    if normalization == "batch":
+        np.testing.assert_allclose(largest, 1.0, rtol=1e-6)
+    else:  # the buffer's own weights: a batch without the lowest-priority transition stays below 1
+        assert np.mean(largest < 0.999) > 0.5
+
+
 def test_usr_learns_a_short_chain(tmp_path):
     # 8 states, deterministic: the optimal return is 1 - 0.01 * 6 = 0.94 (7 steps right).
     # With lr 3e-3 USR (and UER) learn it for each of the seeds 0-5; with lr 1e-3, 3,000 steps

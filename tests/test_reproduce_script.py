@@ -45,7 +45,7 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
     done, calls = run(tmp_path, workers=3)
     assert done.returncode == 0, done.stderr
     sweeps = [c for c in calls if c[0] == "sweep"]
-    grid = [c for c in sweeps if "timeout_is_terminal=true" not in c]
+    grid = [c for c in sweeps if "--set" not in c]
     assert all(option(c, "--protocol") == "cpu" and option(c, "--workers") == "3" for c in sweeps)
     # Every (env, buffer) of the grid is swept with the three seeds, into its results tree.
     covered = {
@@ -69,14 +69,35 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
     assert option(ablation, "--out") == "results/ablations/timeout-terminal"
     assert option(ablation, "--buffers") == "uer,usr" and seeds(ablation) == [1]
     assert option(ablation, "--steps") == "500000"
+    # PER as the TER code configures it, three seeds: the three MinAtar games and lava-hard.
+    per = [c for c in sweeps if option(c, "--out") == "results/ablations/per-ter-code"]
+    assert all(option(c, "--buffers") == "per" and seeds(c) == [0, 1, 2] for c in per)
+    for call in per:
+        settings = build_parser().parse_args(call).overrides
+        assert settings == ['buffer_options={"per":{"eps":0.01}}', "priority_error_max=1", "weight_normalization=batch"]
+    assert [option(c, "--envs") for c in per] == ["breakout,asterix,space-invaders", "lava-hard"]
+    assert option(per[1], "--steps") == "500000"
     collected = {c[1] for c in calls if c[0] == "collect"}
-    assert collected == {"results/minigrid", "results/minatar", "results/ablations/timeout-terminal"}
+    assert collected == {
+        "results/minigrid",
+        "results/minatar",
+        "results/ablations/timeout-terminal",
+        "results/ablations/per-ter-code",
+    }
     reports = {(c[1], option(c, "--out")) for c in calls if c[0] == "report"}
     assert reports == {
         ("results/minigrid", "docs/figures/reproduction/minigrid"),
         ("results/minatar", "docs/figures/reproduction/minatar"),
     }
-    (plot,) = [c for c in calls if c[0] == "plot"]
+    plot, per_plot = [c for c in calls if c[0] == "plot"]
+    assert per_plot[1:6] == [
+        "results/minatar/breakout/per",
+        "results/minatar/asterix/per",
+        "results/minatar/space-invaders/per",
+        "results/minigrid/lava-hard/per",
+        "results/ablations/per-ter-code",
+    ]
+    assert option(per_plot, "--out") == "docs/figures/reproduction/per-ter-code"
     assert plot[1:4] == [
         "results/minigrid/lava-hard/uer/seed_1",
         "results/minigrid/lava-hard/usr/seed_1",
@@ -87,7 +108,7 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
 
 def test_phases_run_alone_and_an_unknown_phase_is_refused(tmp_path):
     done, calls = run(tmp_path, "report")
-    assert done.returncode == 0 and [c[0] for c in calls] == ["report", "report", "plot"]
+    assert done.returncode == 0 and [c[0] for c in calls] == ["report", "report", "plot", "plot"]
     done, calls = run(tmp_path / "unknown", "lava")
     assert done.returncode == 2 and not calls
     assert "unknown phase 'lava'" in done.stderr

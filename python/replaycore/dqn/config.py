@@ -15,6 +15,10 @@ from replaycore.observation_modes import check_observation
 
 OPTIMIZERS = ("adam", "rmsprop")
 NETWORKS = ("auto", "nature", "minatar", "mlp")
+# What a prioritized buffer's importance weights are divided by: "memory", the largest weight
+# any live transition could get (the buffer's own weights, as in Schaul et al. 2016);
+# "batch", the largest weight in the sampled batch (pfrl's default, which the TER code uses).
+WEIGHT_NORMALIZATIONS = ("memory", "batch")
 
 
 @dataclass(frozen=True)
@@ -42,6 +46,10 @@ class TrainConfig:
     eps_decay_steps: int = 50_000  # linear from eps_start to eps_end over these steps
     beta_start: float = 0.4  # PER / TER importance exponent, annealed linearly ...
     beta_end: float = 1.0  # ... to this value at total_steps
+    # Prioritized buffers only. Priorities are computed from min(|td_error|, this); None: no
+    # clipping. pfrl's PrioritizedReplayBuffer, which the TER code uses, clips at 1.
+    priority_error_max: float | None = None
+    weight_normalization: str = "memory"  # one of WEIGHT_NORMALIZATIONS
     # Constructor options per buffer name, e.g. {"ter": {"mix_ratio": 0.5}}; other buffers get none.
     buffer_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     network: str = "auto"
@@ -104,6 +112,12 @@ class TrainConfig:
             raise ValueError(f"lr: expected a positive number, got {self.lr!r}")
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"optimizer: expected one of {OPTIMIZERS}, got {self.optimizer!r}")
+        if self.priority_error_max is not None and not float(self.priority_error_max) > 0.0:
+            raise ValueError(f"priority_error_max: expected a positive number or None, got {self.priority_error_max!r}")
+        if self.weight_normalization not in WEIGHT_NORMALIZATIONS:
+            raise ValueError(
+                f"weight_normalization: expected one of {WEIGHT_NORMALIZATIONS}, got {self.weight_normalization!r}"
+            )
         if self.network not in NETWORKS:
             raise ValueError(f"network: expected one of {NETWORKS}, got {self.network!r}")
         check_observation(self.observation)

@@ -355,7 +355,10 @@ class _TrainingLoop:
     def _learn(self) -> None:
         batch: Batch = self.timer.buffer_call(self._sample)
         result: UpdateResult = self.agent.update(batch)
-        self.timer.buffer_call(self.buffer.update_priorities, batch.index, result.td_error)
+        td_error = result.td_error
+        if self.config.priority_error_max is not None:
+            td_error = np.clip(td_error, -self.config.priority_error_max, self.config.priority_error_max)
+        self.timer.buffer_call(self.buffer.update_priorities, batch.index, td_error)
         self.updates += 1
         self.loss_sum += result.loss
         self.loss_count += 1
@@ -363,7 +366,12 @@ class _TrainingLoop:
     def _sample(self) -> Batch:
         if self.buffer.has_priorities:  # PER, PSR and TER mixed with PER anneal their weights' exponent
             self.buffer.beta = self.beta(self.step)  # type: ignore[attr-defined]
-        return self.buffer.sample(self.config.batch_size)
+        batch: Batch = self.buffer.sample(self.config.batch_size)
+        if self.config.weight_normalization == "batch":
+            # The buffer's weights are (N P(i))^-beta over one buffer-wide constant, so dividing by
+            # the batch's largest gives (N P(i))^-beta / max over the batch. All-1 weights stay 1.
+            batch = batch._replace(weight=batch.weight / batch.weight.max())
+        return batch
 
     def _evaluation_due(self) -> bool:
         return self.step % self.config.eval_every == 0 or self.step == self.config.total_steps
