@@ -59,9 +59,25 @@ phase_ablation() {
   replaycore collect results/ablations/per-ter-code --out results/ablations/per-ter-code
 }
 
+# The MinAtar games the grid completes first; claim 3's verdict comes from these.
+MINATAR_FIRST=breakout,asterix,space-invaders
+
 phase_report() {
   replaycore report results/minigrid --out docs/figures/reproduction/minigrid
-  replaycore report results/minatar --out docs/figures/reproduction/minatar
+  replaycore report results/minatar --envs "$MINATAR_FIRST" --out docs/figures/reproduction/minatar
+  replaycore report results/minatar --envs freeway,seaquest --out docs/figures/reproduction/minatar-freeway-seaquest
+  # Claim 3 again with the TER code's PER: the grid's other four buffers beside the ablation's
+  # PER runs, in a scratch tree, because a report reads one tree. Runs not there yet show as missing.
+  local merged game
+  merged=$(mktemp -d)
+  for game in ${MINATAR_FIRST//,/ }; do
+    mkdir -p "$merged/$game"
+    for source in results/minatar/$game/{uer,ter,usr,usar} results/ablations/per-ter-code/$game/per; do
+      if [ -d "$source" ]; then cp -r "$source" "$merged/$game/"; fi
+    done
+  done
+  replaycore report "$merged" --envs "$MINATAR_FIRST" --out docs/figures/reproduction/minatar-per-ter-code
+  rm -rf "$merged"
   # The ablation's runs beside the grid's runs of the same buffers and seed.
   replaycore plot results/minigrid/lava-hard/uer/seed_1 results/minigrid/lava-hard/usr/seed_1 \
       results/ablations/timeout-terminal --out docs/figures/reproduction/timeout-terminal

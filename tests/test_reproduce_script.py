@@ -20,8 +20,15 @@ def run(tmp_path, *phases, workers=None):
     log = tmp_path / "calls.txt"
     fake = tmp_path / "bin" / "replaycore"
     fake.parent.mkdir(parents=True, exist_ok=True)
+    tree = tmp_path / "scratch_tree.txt"
+    # A report of an absolute path (the scratch tree) also records that tree's buffers and
+    # which of its PER runs were configured with batch-normalised weights.
     fake.write_text(
-        f'#!/usr/bin/env bash\nprintf "%q " "$@" >> {shlex.quote(str(log))}\necho >> {shlex.quote(str(log))}\n'
+        "#!/usr/bin/env bash\n"
+        f'printf "%q " "$@" >> {shlex.quote(str(log))}\necho >> {shlex.quote(str(log))}\n'
+        'if [ "$1" = report ] && [ "${2:0:1}" = / ]; then\n'
+        f'  (cd "$2" && printf "%s\\n" */* && grep -l \'"weight_normalization": "batch"\' */per/*/config.json) > {shlex.quote(str(tree))}\n'
+        "fi\n"
     )
     fake.chmod(0o755)
     env = {**os.environ, "PATH": f"{fake.parent}{os.pathsep}{os.environ['PATH']}"}
@@ -84,11 +91,36 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
         "results/ablations/timeout-terminal",
         "results/ablations/per-ter-code",
     }
-    reports = {(c[1], option(c, "--out")) for c in calls if c[0] == "report"}
-    assert reports == {
+    reports = [c for c in calls if c[0] == "report"]
+    assert [(c[1], option(c, "--out")) for c in reports[:3]] == [
         ("results/minigrid", "docs/figures/reproduction/minigrid"),
         ("results/minatar", "docs/figures/reproduction/minatar"),
+        ("results/minatar", "docs/figures/reproduction/minatar-freeway-seaquest"),
+    ]
+    assert "--envs" not in reports[0]
+    assert option(reports[1], "--envs") == "breakout,asterix,space-invaders"
+    assert option(reports[2], "--envs") == "freeway,seaquest"
+    # Claim 3 with the TER code's PER reads a scratch tree, removed once the report is written.
+    merged = reports[3]
+    assert option(merged, "--envs") == "breakout,asterix,space-invaders"
+    assert option(merged, "--out") == "docs/figures/reproduction/minatar-per-ter-code"
+    assert not Path(merged[1]).exists()
+    listed = (tmp_path / "scratch_tree.txt").read_text().split()
+    repo = SCRIPT.parents[1]
+    for game in ("breakout", "asterix", "space-invaders"):
+        expected = {b for b in ("uer", "ter", "usr", "usar") if (repo / "results/minatar" / game / b).is_dir()}
+        if (repo / "results/ablations/per-ter-code" / game / "per").is_dir():
+            expected.add("per")
+        assert {
+            entry.split("/")[1] for entry in listed if entry.startswith(f"{game}/") and entry.count("/") == 1
+        } == expected
+    # Every PER run in it is the ablation's (the grid's PER configs carry no batch normalisation).
+    per_runs = {
+        str(p.relative_to(repo / "results/ablations/per-ter-code"))
+        for p in (repo / "results/ablations/per-ter-code").glob("*/per/*/config.json")
+        if p.parts[-4] in ("breakout", "asterix", "space-invaders")
     }
+    assert {entry for entry in listed if entry.endswith("config.json")} == per_runs
     plot, per_plot = [c for c in calls if c[0] == "plot"]
     assert per_plot[1:6] == [
         "results/minatar/breakout/per",
@@ -108,7 +140,7 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
 
 def test_phases_run_alone_and_an_unknown_phase_is_refused(tmp_path):
     done, calls = run(tmp_path, "report")
-    assert done.returncode == 0 and [c[0] for c in calls] == ["report", "report", "plot", "plot"]
+    assert done.returncode == 0 and [c[0] for c in calls] == ["report"] * 4 + ["plot", "plot"]
     done, calls = run(tmp_path / "unknown", "lava")
     assert done.returncode == 2 and not calls
     assert "unknown phase 'lava'" in done.stderr
