@@ -80,7 +80,7 @@ phase_report() {
   rm -rf "$merged"
   # The ablation's runs beside the grid's runs of the same buffers and seed.
   replaycore plot results/minigrid/lava-hard/uer/seed_1 results/minigrid/lava-hard/usr/seed_1 \
-      results/ablations/timeout-terminal --out docs/figures/reproduction/timeout-terminal
+      results/ablations/timeout-terminal --threshold 300 --out docs/figures/reproduction/timeout-terminal
   replaycore plot results/minatar/{breakout,asterix,space-invaders}/per results/minigrid/lava-hard/per \
       results/ablations/per-ter-code --out docs/figures/reproduction/per-ter-code
 }

@@ -136,6 +136,7 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
         "results/ablations/timeout-terminal",
     ]
     assert option(plot, "--out") == "docs/figures/reproduction/timeout-terminal"
+    assert option(plot, "--threshold") == "300"  # "first step >= 300": the step it solved lava-hard
 
 
 def test_phases_run_alone_and_an_unknown_phase_is_refused(tmp_path):
