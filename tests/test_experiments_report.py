@@ -48,11 +48,34 @@ def test_plot_warns_when_an_env_holds_several_settings(tmp_path, capsys):
     assert "2 different settings" in captured.err and "lr=0.1 | lr=0.2" in captured.err
     assert "uer (lr=0.1)" in captured.out and "uer (lr=0.2)" in captured.out
     assert main(["report", str(tmp_path), "--out", str(tmp_path / "report")]) == 2
-    assert "expected one setting per environment" in capsys.readouterr().err
+    assert "expected one setting per environment and buffer" in capsys.readouterr().err
+    assert not (tmp_path / "report").exists()
     for name in ("a", "b"):
         (tmp_path / name / "done.json").unlink()  # unfinished runs are not reported
     assert main(["report", str(tmp_path), "--out", str(tmp_path / "report")]) == 2
     assert "no finished run" in capsys.readouterr().err
+
+
+def test_report_takes_buffers_of_different_settings_and_says_how_they_differ(tmp_path):
+    # One buffer's ablation beside another buffer's grid runs: one setting per (env, buffer).
+    for buffer, lr in (("uer", 0.1), ("per", 0.2), ("usr", 0.1)):
+        for seed in (0, 1):
+            run = tmp_path / "e" / buffer / f"seed_{seed}"
+            run.mkdir(parents=True)
+            config = {"env": "e", "buffer": buffer, "seed": seed, "config": {"lr": lr}}
+            (run / "config.json").write_text(json.dumps(config))
+            (run / "metrics.csv").write_text(f"step,eval_return\n10,{seed}.0\n20,{lr * 10 + seed}\n")
+            (run / "done.json").write_text("{}")
+    assert main(["report", str(tmp_path), "--out", str(tmp_path / "report")]) == 0
+    note = "Settings differ between buffers: e uer, usr (lr=0.1); e per (lr=0.2)."
+    summary = (tmp_path / "report" / "summary.md").read_text()
+    assert summary.startswith(note)
+    rows = {
+        line.split("|")[1].strip(): line
+        for line in summary.splitlines()
+        if line.startswith("| uer") or line.startswith("| per")
+    }
+    assert "2.5 [2.0, 3.0]" in rows["per"] and "1.5 [1.0, 2.0]" in rows["uer"]  # final mean [min, max]
 
 
 @pytest.fixture(scope="module")

@@ -29,7 +29,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Collection, Sequence
@@ -292,6 +292,18 @@ def runs_markdown(root: Path, threshold: float, envs: Collection[str] | None = N
     return "\n".join(lines) + "\n"
 
 
+def _settings_note(bands: Sequence[SeedBand]) -> str:
+    """A paragraph naming the settings that differ between the buffers of an env ("" if none)."""
+    buffers: dict[tuple[str, str], list[str]] = defaultdict(list)  # (env, variant) -> buffers
+    for band in bands:
+        if band.variant:
+            buffers[(band.env, band.variant)].append(band.buffer)
+    if not buffers:
+        return ""
+    differing = [f"{env} {', '.join(names)} ({variant})" for (env, variant), names in sorted(buffers.items())]
+    return f"Settings differ between buffers: {'; '.join(differing)}.\n\n"
+
+
 def write_report(
     results: str | Path,
     out: str | Path,
@@ -320,12 +332,17 @@ def write_report(
     bands: list[SeedBand] = seed_bands(curves)
     if not bands:
         raise ValueError(f"results: no finished run (config.json, metrics.csv, done.json) under {results}")
-    variants = sorted({f"{b.env}: {b.variant}" for b in bands if b.variant})
-    if variants:
+    # Tables, claims and per-run statistics key runs by (env, buffer, seed), so each (env,
+    # buffer) must hold one setting. Buffers of one env may differ (a tree that puts one
+    # buffer's ablation beside the others' grid runs); every table then says how.
+    settings_per_buffer = Counter((b.env, b.buffer) for b in bands)
+    ambiguous = sorted(f"{b.env} {b.buffer}: {b.variant}" for b in bands if settings_per_buffer[(b.env, b.buffer)] > 1)
+    if ambiguous:
         raise ValueError(
-            f"results: expected one setting per environment (only the seed differing), found runs that "
-            f"differ in {'; '.join(variants)}; report each setting from its own directory"
+            f"results: expected one setting per environment and buffer (only the seed differing), found "
+            f"runs that differ in {'; '.join(ambiguous)}; report each setting from its own directory"
         )
+    settings_note = _settings_note(bands)
     series = [s for s in load_sampling(results) if envs is None or s.env in envs]
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -347,7 +364,7 @@ def write_report(
                 ["" if v is None else v for v in row.summary.__dict__.values()]
                 + [f"{row.late_return:.6f}", f"{during:.6f}", f"{end:.6f}"]
             )
-    (out / "summary.md").write_text(summary_markdown(rows))
+    (out / "summary.md").write_text(settings_note + summary_markdown(rows))
     (out / "runs.md").write_text(runs_markdown(results, threshold, envs))
     written += [out / "summary.csv", out / "summary.md", out / "runs.md"]
     entropies = {(s.env, s.buffer, s.seed): s.normalized_entropy for s in series}
@@ -357,6 +374,6 @@ def write_report(
             written.append(plot_seeds(runs, statistic, out / f"seeds_{statistic}.{fmt}"))
     verdicts = evaluate_all(runs)
     if verdicts:
-        (out / "claims.md").write_text(claims_markdown(verdicts))
+        (out / "claims.md").write_text(settings_note + claims_markdown(verdicts))
         written.append(out / "claims.md")
     return written
