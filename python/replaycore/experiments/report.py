@@ -315,7 +315,9 @@ def write_report(
     """Writes every figure and table of the report; returns the paths written.
 
     ``envs`` restricts every figure, table and claim to those environments of the tree (for
-    example the games whose grid is complete while others are still running).
+    example the games whose grid is complete while others are still running). Each (env,
+    buffer) must hold runs of one setting (ValueError otherwise); settings that differ between
+    the buffers of an env are named at the top of ``summary.md`` and ``claims.md``.
     """
     results, out = Path(results), Path(out)
     # Finished runs only: a run still in progress under the same tree (a sweep run in place)
