@@ -5,6 +5,7 @@ environment holds runs of several), one panel per environment."""
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Sequence
 
@@ -12,6 +13,7 @@ from replaycore.experiments.results import SeedBand
 from replaycore.experiments.summary import _buffer_rank
 
 LINE_STYLES = ("-", "--", ":", "-.")
+LEGEND_WIDTH = 48  # characters per legend line; longer labels (many differing settings) wrap
 COLORS = {
     "uer": "tab:blue",
     "per": "tab:orange",
@@ -35,13 +37,18 @@ def plot_bands(bands: Sequence[SeedBand], path: str | Path, *, title: str | None
     columns = min(3, len(envs))
     rows = math.ceil(len(envs) / columns)
     figure, axes = plt.subplots(rows, columns, figsize=(5 * columns, 3.6 * rows), squeeze=False)
+    legend_lines = 0  # the most lines in a legend drawn under its panel
     for panel, env in zip(axes.flat, envs):
         env_bands = sorted((b for b in bands if b.env == env), key=lambda b: (_buffer_rank(b.buffer), b.variant))
         variants = sorted({b.variant for b in env_bands})
+        wrapped = False
         for band in env_bands:
             color = COLORS.get(band.buffer)
             seeds = len(band.seeds)
             label = f"{band.buffer.upper()} {band.variant} ({seeds} seed{'s' if seeds > 1 else ''})".replace("  ", " ")
+            lines = textwrap.wrap(label, LEGEND_WIDTH)
+            wrapped |= len(lines) > 1
+            label = "\n".join(lines)
             # One line style per variant (colour is the buffer); a lone point gets a marker.
             style = LINE_STYLES[variants.index(band.variant) % len(LINE_STYLES)]
             panel.plot(
@@ -57,13 +64,22 @@ def plot_bands(bands: Sequence[SeedBand], path: str | Path, *, title: str | None
         panel.set_xlabel("environment steps")
         panel.set_ylabel("mean evaluation return")
         panel.grid(alpha=0.3)
-        panel.legend(fontsize="small")
+        if wrapped:  # long labels go under the panel, where they cover no curve
+            panel.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.25))
+            legend_lines = max(
+                legend_lines, sum(label.count("\n") + 1 for label in panel.get_legend_handles_labels()[1])
+            )
+        else:
+            panel.legend(fontsize="small")
     for panel in list(axes.flat)[len(envs) :]:
         panel.set_visible(False)
     if title:
         figure.suptitle(title)
+    if legend_lines:  # room under each row for its legends, so the panels keep their height
+        width, height = figure.get_size_inches()
+        figure.set_size_inches(width, height + rows * (0.6 + 0.13 * legend_lines))
     figure.tight_layout()
     path = Path(path)
-    figure.savefig(path, dpi=120)
+    figure.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(figure)
     return path

@@ -30,7 +30,7 @@ import csv
 import json
 import math
 from collections import Counter, defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Collection, Sequence
 
@@ -345,6 +345,8 @@ def write_report(
             f"runs that differ in {'; '.join(ambiguous)}; report each setting from its own directory"
         )
     settings_note = _settings_note(bands)
+    # The note names the settings, so the figures label each band by its buffer alone.
+    bands = [replace(b, variant="") for b in bands]
     series = [s for s in load_sampling(results) if envs is None or s.env in envs]
     out.mkdir(parents=True, exist_ok=True)
     written = []
