@@ -41,13 +41,14 @@ def plot_bands(bands: Sequence[SeedBand], path: str | Path, *, title: str | None
     for panel, env in zip(axes.flat, envs):
         env_bands = sorted((b for b in bands if b.env == env), key=lambda b: (_buffer_rank(b.buffer), b.variant))
         variants = sorted({b.variant for b in env_bands})
-        wrapped = False
+        wrapped, panel_lines = False, 0  # any label wrapped; lines in this panel's legend
         for band in env_bands:
             color = COLORS.get(band.buffer)
             seeds = len(band.seeds)
             label = f"{band.buffer.upper()} {band.variant} ({seeds} seed{'s' if seeds > 1 else ''})".replace("  ", " ")
             lines = textwrap.wrap(label, LEGEND_WIDTH)
             wrapped |= len(lines) > 1
+            panel_lines += len(lines)
             label = "\n".join(lines)
             # One line style per variant (colour is the buffer); a lone point gets a marker.
             style = LINE_STYLES[variants.index(band.variant) % len(LINE_STYLES)]
@@ -66,9 +67,7 @@ def plot_bands(bands: Sequence[SeedBand], path: str | Path, *, title: str | None
         panel.grid(alpha=0.3)
         if wrapped:  # long labels go under the panel, where they cover no curve
             panel.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.25))
-            legend_lines = max(
-                legend_lines, sum(label.count("\n") + 1 for label in panel.get_legend_handles_labels()[1])
-            )
+            legend_lines = max(legend_lines, panel_lines)
         else:
             panel.legend(fontsize="small")
     for panel in list(axes.flat)[len(envs) :]:
