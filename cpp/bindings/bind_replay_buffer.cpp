@@ -57,12 +57,13 @@ class PyReplay {
   PyReplay(const std::string& sampler, int64_t capacity, const Shape& obs_shape, const py::object& obs_dtype,
            int64_t num_envs, uint64_t seed, std::shared_ptr<StateEncoder> encoder, const Shape& action_shape,
            const py::object& action_dtype, int64_t frame_stack, int64_t frame_axis, double alpha, double beta,
-           double eps, double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors,
-           int64_t n_step, double gamma)
+           double eps, const std::string& weight_normalization, double mix_ratio, const std::string& mix_with,
+           int n_initial, int max_predecessors, int64_t n_step, double gamma)
       : PyReplay(std::make_unique<ReplayBuffer>(
             make_config(sampler, capacity, obs_shape, obs_dtype_from(py::dtype::from_args(obs_dtype)), num_envs, seed,
                         action_shape, action_dtype_from(py::dtype::from_args(action_dtype)), frame_stack, frame_axis,
-                        alpha, beta, eps, mix_ratio, mix_with, n_initial, max_predecessors, n_step, gamma),
+                        alpha, beta, eps, weight_normalization, mix_ratio, mix_with, n_initial, max_predecessors,
+                        n_step, gamma),
             std::move(encoder))) {}
 
   explicit PyReplay(std::unique_ptr<ReplayBuffer> core)
@@ -237,6 +238,7 @@ class PyReplay {
     out["alpha"] = c.alpha;
     out["beta"] = core_->beta();
     out["eps"] = c.eps;
+    out["weight_normalization"] = weight_normalization_name(c.weight_normalization);
     out["mix_ratio"] = c.mix_ratio;
     out["mix_with"] = mix_with_name(c.mix_with);
     out["n_initial"] = c.n_initial;
@@ -259,8 +261,9 @@ class PyReplay {
   static ReplayConfig make_config(const std::string& sampler, int64_t capacity, const Shape& obs_shape, ObsDtype dtype,
                                   int64_t num_envs, uint64_t seed, const Shape& action_shape, ActionDtype action_dtype,
                                   int64_t frame_stack, int64_t frame_axis, double alpha, double beta, double eps,
-                                  double mix_ratio, const std::string& mix_with, int n_initial, int max_predecessors,
-                                  int64_t n_step, double gamma) {
+                                  const std::string& weight_normalization, double mix_ratio,
+                                  const std::string& mix_with, int n_initial, int max_predecessors, int64_t n_step,
+                                  double gamma) {
     ReplayConfig c;
     c.sampler = parse_sampler(sampler);
     c.capacity = capacity;
@@ -275,6 +278,7 @@ class PyReplay {
     c.alpha = alpha;
     c.beta = beta;
     c.eps = eps;
+    c.weight_normalization = parse_weight_normalization(weight_normalization);
     c.mix_ratio = mix_ratio;
     c.mix_with = parse_mix_with(mix_with);
     c.n_initial = n_initial;
@@ -303,6 +307,7 @@ void bind_replay_buffer(py::module_& m) {
   default_options["alpha"] = defaults.alpha;
   default_options["beta"] = defaults.beta;
   default_options["eps"] = defaults.eps;
+  default_options["weight_normalization"] = weight_normalization_name(defaults.weight_normalization);
   default_options["mix_ratio"] = defaults.mix_ratio;
   default_options["mix_with"] = mix_with_name(defaults.mix_with);
   default_options["n_initial"] = defaults.n_initial;
@@ -323,15 +328,19 @@ void bind_replay_buffer(py::module_& m) {
   for (const SamplerSpec& spec : sampler_specs()) samplers[spec.name] = spec.needs_state_keys;
   m.attr("SAMPLERS") = samplers;
   m.attr("MIX_WITH") = py::make_tuple(mix_with_name(MixWith::prioritized), mix_with_name(MixWith::uniform));
+  m.attr("WEIGHT_NORMALIZATIONS") = py::make_tuple(weight_normalization_name(WeightNormalization::memory),
+                                                   weight_normalization_name(WeightNormalization::batch));
   py::class_<PyReplay>(m, "ReplayCore", "The C++ replay buffer behind replaycore's buffer classes.")
       .def(py::init<const std::string&, int64_t, const Shape&, const py::object&, int64_t, uint64_t,
                     std::shared_ptr<StateEncoder>, const Shape&, const py::object&, int64_t, int64_t, double, double,
-                    double, double, const std::string&, int, int, int64_t, double>(),
+                    double, const std::string&, double, const std::string&, int, int, int64_t, double>(),
            py::arg("sampler"), py::arg("capacity"), py::arg("obs_shape"), py::arg("obs_dtype"), py::arg("num_envs"),
            py::arg("seed"), py::arg("encoder").none(true), py::arg("action_shape") = default_action_shape,
            py::arg("action_dtype") = default_action_dtype, py::arg("frame_stack") = defaults.frame_stack,
            py::arg("frame_axis") = defaults.frame_axis, py::arg("alpha") = defaults.alpha,
-           py::arg("beta") = defaults.beta, py::arg("eps") = defaults.eps, py::arg("mix_ratio") = defaults.mix_ratio,
+           py::arg("beta") = defaults.beta, py::arg("eps") = defaults.eps,
+           py::arg("weight_normalization") = std::string(weight_normalization_name(defaults.weight_normalization)),
+           py::arg("mix_ratio") = defaults.mix_ratio,
            py::arg("mix_with") = std::string(mix_with_name(defaults.mix_with)),
            py::arg("n_initial") = defaults.n_initial, py::arg("max_predecessors") = defaults.max_predecessors,
            py::arg("n_step") = defaults.n_step, py::arg("gamma") = defaults.gamma)

@@ -4,10 +4,12 @@
 //   state | largest priority (1 without priorities) | per-slot replay counters | ring (with the
 //   side column of wide actions) | each index part's state, in parts_ order (state index; then
 //   the sampler's parts: PER's priorities, TER's graph, terminal set and sweep)
-// The options block holds what version 2 cannot state: the action spec, the frame stacking and
-// the n-step options. A buffer whose options are all default writes version 2, byte for byte
-// as before the block existed; any other writes version 3. Version 2 files written with
-// n-step options carry them after the index parts (how version 2 added them), and still load.
+// The options block holds what version 2 cannot state: the action spec, the frame stacking,
+// the n-step options and (version 4) the weight normalisation. A buffer whose options are all
+// default writes version 2, byte for byte as before the block existed; any other writes
+// version 4. Version 3 files (the block without the weight normalisation, which is then
+// "memory") and version 2 files written with n-step options, which carry them after the
+// index parts (how version 2 added them), still load.
 #include <memory>
 
 #include "exact_hash.hpp"
@@ -36,7 +38,8 @@ void save_config(Writer& out, const ReplayConfig& c) {
 bool has_default_options(const ReplayConfig& c) {
   const ReplayConfig defaults;
   return default_actions(c) && c.frame_stack == defaults.frame_stack && c.frame_axis == defaults.frame_axis &&
-         c.n_step == defaults.n_step && c.gamma == defaults.gamma;
+         c.n_step == defaults.n_step && c.gamma == defaults.gamma &&
+         c.weight_normalization == defaults.weight_normalization;
 }
 
 void save_options(Writer& out, const ReplayConfig& c) {
@@ -46,9 +49,10 @@ void save_options(Writer& out, const ReplayConfig& c) {
   out.value(c.frame_axis);
   out.value(c.n_step);
   out.value(c.gamma);
+  out.value(static_cast<uint8_t>(c.weight_normalization));
 }
 
-void load_options(Reader& in, ReplayConfig& c) {
+void load_options(Reader& in, ReplayConfig& c) {  // version 3 or later
   c.action_shape = in.vector<int64_t>();
   const uint8_t dtype = in.value<uint8_t>();
   if (dtype > static_cast<uint8_t>(ActionDtype::float64)) Reader::fail("unknown action dtype");
@@ -57,6 +61,11 @@ void load_options(Reader& in, ReplayConfig& c) {
   c.frame_axis = in.value<int64_t>();
   c.n_step = in.value<int64_t>();
   c.gamma = in.value<double>();
+  if (in.version() >= 4) {
+    const uint8_t normalization = in.value<uint8_t>();
+    if (normalization > static_cast<uint8_t>(WeightNormalization::batch)) Reader::fail("unknown weight normalization");
+    c.weight_normalization = static_cast<WeightNormalization>(normalization);
+  }
 }
 
 ReplayConfig load_config(Reader& in) {
@@ -147,7 +156,7 @@ std::unique_ptr<ReplayBuffer> ReplayBuffer::load(Source& source) {
   ReplayConfig config = load_config(in);
   if (in.version() >= 3) {
     load_options(in, config);
-    if (has_default_options(config)) Reader::fail("a version 3 checkpoint with the default options");
+    if (has_default_options(config)) Reader::fail("a version 3 or 4 checkpoint with the default options");
   }
   std::shared_ptr<StateEncoder> encoder = load_encoder(in);
   auto buffer = std::make_unique<ReplayBuffer>(config, std::move(encoder));

@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "importance_weights.hpp"
+
 namespace replaycore {
 
 void PriorityIndex::insert(const NewTransition& t) {
@@ -36,14 +38,13 @@ void PriorityIndex::draw(Rng& rng, double beta, int64_t count, uint64_t* indices
   // Each found leaf's transition is requested at once, so the gather's misses overlap the
   // rest of the descents.
   tree_.find_prefix_batch(mass_scratch_.data(), count, slot_scratch_.data(), TransitionRing::prefetch_hook, &ring_);
-  // w_i = (p_i^alpha / min_j p_j^alpha)^-beta. The weights are float32, so they are computed
-  // in float (powf: within an ulp or two of the double formula rounded to float, at half the cost).
-  const double min_leaf = tree_.min();
+  // w_i = (p_i^alpha / min_j p_j^alpha)^-beta.
+  const double min_leaf = weight_denominator(tree_, slot_scratch_.data(), count, normalization_);
   const float exponent = static_cast<float>(-beta);
   for (int64_t i = 0; i < count; ++i) {
     const int64_t slot = slot_scratch_[static_cast<size_t>(i)];
     indices[i] = ring_.index_of_slot(slot);
-    weights[i] = std::pow(static_cast<float>(tree_.get(slot) / min_leaf), exponent);
+    weights[i] = importance_weight(tree_.get(slot), min_leaf, exponent);
   }
 }
 

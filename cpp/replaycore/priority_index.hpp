@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "index_part.hpp"
+#include "replay_config.hpp"
 #include "rng.hpp"
 #include "sum_tree.hpp"
 #include "transition_ring.hpp"
@@ -17,8 +18,8 @@ namespace replaycore {
 
 class PriorityIndex final : public IndexPart {
  public:
-  PriorityIndex(TransitionRing& ring, double alpha, double eps)
-      : ring_(ring), tree_(ring.capacity()), alpha_(alpha), eps_(eps) {}
+  PriorityIndex(TransitionRing& ring, double alpha, double eps, WeightNormalization normalization)
+      : ring_(ring), tree_(ring.capacity()), alpha_(alpha), eps_(eps), normalization_(normalization) {}
 
   void insert(const NewTransition& t) override;
   // The sum tree keeps the evicted leaf: the next insert gives the same slot to the new
@@ -30,7 +31,8 @@ class PriorityIndex final : public IndexPart {
   void load(Reader& in) override;
 
   // `count` stratified draws, one in each of `count` equal slices of the total mass, with
-  // the importance weights w_i = (N P(i))^-beta / max_j (N P(j))^-beta.
+  // the importance weights w_i = (N P(i))^-beta / max_j (N P(j))^-beta, j over the live
+  // transitions or over the drawn rows (importance_weights.hpp).
   void draw(Rng& rng, double beta, int64_t count, uint64_t* indices, float* weights);
   // p_i = |td_i| + eps for live indices (td errors already checked finite). Checks every leaf
   // against SumTree::kMaxLeaf first and throws std::invalid_argument without changing anything.
@@ -49,6 +51,7 @@ class PriorityIndex final : public IndexPart {
   SumTree tree_;  // p^alpha per slot
   double alpha_;
   double eps_;
+  WeightNormalization normalization_;
   double max_priority_ = 1.0;
   double pow_base_ = -1.0;  // cache: pow_value_ == leaf_of(pow_base_); -1 never matches
   double pow_value_ = 0.0;

@@ -21,6 +21,13 @@ enum class SamplerKind : uint8_t {
   prioritized_state
 };
 enum class MixWith : uint8_t { prioritized, uniform };
+// What the importance weights of one prioritized draw are divided by (stored in checkpoints):
+// memory: the largest weight any live transition (PSR: state) could get, the one with the
+//   smallest priority (Schaul et al., 2016; OpenAI baselines' PER);
+// batch: the largest weight among the rows of that draw (pfrl's `normalize_by_max="batch"`,
+//   which the TER code's PER uses). In a TER batch mixed with PER the draw is the mixed rows,
+//   so they are normalised over themselves while the searched rows keep weight 1.
+enum class WeightNormalization : uint8_t { memory, batch };
 
 struct ReplayConfig {
   SamplerKind sampler = SamplerKind::uniform;
@@ -42,6 +49,7 @@ struct ReplayConfig {
   double alpha = 0.6;
   double beta = 0.4;
   double eps = 1e-6;
+  WeightNormalization weight_normalization = WeightNormalization::memory;
   // TER: the fraction of every batch drawn by mix_with, the terminal nodes a sweep starts
   // from and the predecessors drawn per expanded node (topological_search.hpp).
   double mix_ratio = 0.5;

@@ -50,7 +50,7 @@ class WithPriorities : public Sampler {
 class PrioritizedSampler final : public WithPriorities {
  public:
   PrioritizedSampler(const ReplayConfig& config, TransitionRing& ring) {
-    priorities_ = std::make_unique<PriorityIndex>(ring, config.alpha, config.eps);
+    priorities_ = std::make_unique<PriorityIndex>(ring, config.alpha, config.eps, config.weight_normalization);
     parts_ = {priorities_.get()};
   }
   void draw(const DrawInputs& in, int64_t count, uint64_t* indices, float* weights) override {
@@ -85,7 +85,7 @@ class TopologicalSampler final : public WithPriorities {
       : mix_ratio_(config.mix_ratio),
         topology_(std::make_unique<TopologicalIndex>(ring, config.n_initial, config.max_predecessors)) {
     if (config.mix_with == MixWith::prioritized) {
-      priorities_ = std::make_unique<PriorityIndex>(ring, config.alpha, config.eps);
+      priorities_ = std::make_unique<PriorityIndex>(ring, config.alpha, config.eps, config.weight_normalization);
       parts_.push_back(priorities_.get());
     }
     parts_.push_back(topology_.get());
@@ -162,6 +162,16 @@ MixWith parse_mix_with(const std::string& name) {
   if (name == "prioritized") return MixWith::prioritized;
   if (name == "uniform") return MixWith::uniform;
   throw std::invalid_argument("mix_with: expected 'prioritized' or 'uniform', got '" + name + "'");
+}
+
+const char* weight_normalization_name(WeightNormalization normalization) {
+  return normalization == WeightNormalization::memory ? "memory" : "batch";
+}
+
+WeightNormalization parse_weight_normalization(const std::string& name) {
+  if (name == "memory") return WeightNormalization::memory;
+  if (name == "batch") return WeightNormalization::batch;
+  throw std::invalid_argument("weight_normalization: expected 'memory' or 'batch', got '" + name + "'");
 }
 
 }  // namespace replaycore

@@ -20,7 +20,8 @@ constexpr char kCheckpointMagic[8] = {'R', 'P', 'L', 'Y', 'C', 'O', 'R', 'E'};
 // 2: key buckets hold the replays credited by departed slots, not a running count.
 // 3: version 2 plus the options block after the configuration (checkpoint.cpp), written only
 //    by buffers with options version 2 cannot state; version 2 files still load.
-constexpr uint32_t kCheckpointVersion = 3;
+// 4: version 3's options block plus the weight normalisation; version 3 files still load.
+constexpr uint32_t kCheckpointVersion = 4;
 constexpr uint32_t kOldestCheckpointVersion = 2;
 constexpr size_t kCheckpointHeaderBytes = 8 + 4 + 8;
 constexpr size_t kCheckpointTrailerBytes = 8;

@@ -6,9 +6,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "importance_weights.hpp"
+
 namespace replaycore {
 
-StatePriorityIndex::StatePriorityIndex(TransitionRing& ring, double alpha, double eps)
+StatePriorityIndex::StatePriorityIndex(TransitionRing& ring, double alpha, double eps,
+                                       WeightNormalization normalization)
     : ring_(ring),
       states_(ring.capacity(), KeyIndex::Removal::oldest_first),
       tree_(ring.capacity()),
@@ -16,7 +19,8 @@ StatePriorityIndex::StatePriorityIndex(TransitionRing& ring, double alpha, doubl
       compensations_(static_cast<size_t>(ring.capacity()), 0.0),
       changes_(static_cast<size_t>(ring.capacity()), 0),
       alpha_(alpha),
-      eps_(eps) {
+      eps_(eps),
+      normalization_(normalization) {
   // A leaf is a mean of priorities, so it is at most the largest member's p^alpha.
   const double by_leaf = alpha > 0.0 ? std::pow(SumTree::kMaxLeaf, 1.0 / alpha) : DBL_MAX;
   largest_priority_ = std::min(by_leaf, DBL_MAX / static_cast<double>(ring.capacity()));
@@ -131,16 +135,15 @@ void StatePriorityIndex::draw(const TransitionRing& ring, Rng& rng, double beta,
   bucket_scratch_.resize(static_cast<size_t>(count));
   tree_.stratified_masses(count, [&rng] { return rng.uniform(); }, mass_scratch_.data());
   tree_.find_prefix_batch(mass_scratch_.data(), count, bucket_scratch_.data());
-  // w = (leaf_s / min_u leaf_u)^-beta, in float as PER's (within an ulp or two of the double
-  // formula rounded to float).
-  const double min_leaf = tree_.min();
+  // w = (leaf_s / min_u leaf_u)^-beta.
+  const double min_leaf = weight_denominator(tree_, bucket_scratch_.data(), count, normalization_);
   const float exponent = static_cast<float>(-beta);
   for (int64_t i = 0; i < count; ++i) {
     const int32_t bucket = static_cast<int32_t>(bucket_scratch_[static_cast<size_t>(i)]);
     const int64_t slot = states_.draw_slot_in(bucket, rng);
     ring.prefetch_slot(slot);
     indices[i] = ring.index_of_slot(slot);
-    weights[i] = std::pow(static_cast<float>(tree_.get(bucket) / min_leaf), exponent);
+    weights[i] = importance_weight(tree_.get(bucket), min_leaf, exponent);
   }
 }
 

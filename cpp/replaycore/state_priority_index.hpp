@@ -32,7 +32,8 @@
 // Weights correct toward USR's state-uniform distribution: a transition of s is drawn with
 // P(s) / n_s, USR draws it with 1 / (|S| n_s), so w = (|S| P(s))^-beta, divided by the largest
 // weight any live transition could get (the state with the smallest leaf):
-// w = (leaf_s / min_u leaf_u)^-beta.
+// w = (leaf_s / min_u leaf_u)^-beta; or, with WeightNormalization::batch, by the largest
+// weight of the drawn rows (importance_weights.hpp).
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -49,7 +50,7 @@ namespace replaycore {
 
 class StatePriorityIndex final : public IndexPart {
  public:
-  StatePriorityIndex(TransitionRing& ring, double alpha, double eps);
+  StatePriorityIndex(TransitionRing& ring, double alpha, double eps, WeightNormalization normalization);
 
   void insert(const NewTransition& t) override;
   void evict(int64_t slot) override;
@@ -99,6 +100,7 @@ class StatePriorityIndex final : public IndexPart {
   std::vector<int32_t> changes_;       // per bucket id: incremental changes since the last recomputation
   double alpha_;
   double eps_;
+  WeightNormalization normalization_;
   double largest_priority_;
   double max_priority_ = 1.0;
   std::vector<double> mass_scratch_;
@@ -110,7 +112,8 @@ class StatePriorityIndex final : public IndexPart {
 // PSR: draws from its StatePriorityIndex, and forwards the priority capability to it.
 class PrioritizedStateSampler final : public Sampler {
  public:
-  PrioritizedStateSampler(const ReplayConfig& config, TransitionRing& ring) : index_(ring, config.alpha, config.eps) {
+  PrioritizedStateSampler(const ReplayConfig& config, TransitionRing& ring)
+      : index_(ring, config.alpha, config.eps, config.weight_normalization) {
     parts_ = {&index_};
   }
   void draw(const DrawInputs& in, int64_t count, uint64_t* indices, float* weights) override {

@@ -331,7 +331,7 @@ void test_n_step_windows_follow_their_stream() {
 void test_state_priorities_stay_exact_under_eviction() {
   const int64_t capacity = 64;
   TransitionRing ring(capacity, 4, 1);
-  StatePriorityIndex part(ring, 0.7, 1e-6);
+  StatePriorityIndex part(ring, 0.7, 1e-6, WeightNormalization::memory);
   Rng rng(11);
   const uint8_t obs[4] = {0, 0, 0, 0};
   std::vector<uint64_t> key_of_index;

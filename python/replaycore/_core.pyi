@@ -83,6 +83,7 @@ class ReplayCore(metaclass=_Pybind11Type):
         alpha: _Float = 0.6,
         beta: _Float = 0.4,
         eps: _Float = 1e-06,
+        weight_normalization: str = "memory",
         mix_ratio: _Float = 0.5,
         mix_with: str = "prioritized",
         n_initial: _Int = 8,
@@ -185,6 +186,7 @@ STORAGE_DEFAULTS: dict[str, Any]
 SAMPLERS: dict[str, bool]
 # TER's mixing samplers ("prioritized", "uniform").
 MIX_WITH: tuple[str, ...]
+WEIGHT_NORMALIZATIONS: tuple[str, ...]
 
 def _register_batch_type(batch_type: type) -> None:
     """Makes ReplayCore.sample return this 8-field named tuple type (replaycore.batch.Batch)."""

@@ -19,11 +19,20 @@ DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.DEFAULTS))
 STORAGE_DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.STORAGE_DEFAULTS))
 
 MIX_WITH: tuple[str, ...] = tuple(_core.MIX_WITH)  # TER's mixing samplers, named by the core
+# What a prioritized draw's importance weights are divided by, named by the core
+# (replay_config.hpp): "memory", the largest weight any live transition could get (Schaul et
+# al. 2016); "batch", the largest weight among the rows of that draw (pfrl's, which the TER code uses).
+WEIGHT_NORMALIZATIONS: tuple[str, ...] = tuple(_core.WEIGHT_NORMALIZATIONS)
 
 
-def priority_options(alpha: Any, beta: Any, eps: Any) -> dict[str, Any]:
-    """PER's options, which TER's mixed part takes too. Types here; ranges in the core."""
-    return {"alpha": check.real("alpha", alpha), "beta": check.real("beta", beta), "eps": check.real("eps", eps)}
+def priority_options(alpha: Any, beta: Any, eps: Any, weight_normalization: Any) -> dict[str, Any]:
+    """PER's options, which TER's mixed part and PSR take too. Types here; ranges in the core."""
+    return {
+        "alpha": check.real("alpha", alpha),
+        "beta": check.real("beta", beta),
+        "eps": check.real("eps", eps),
+        "weight_normalization": check.choice("weight_normalization", weight_normalization, WEIGHT_NORMALIZATIONS),
+    }
 
 
 def topological_options(mix_ratio: Any, mix_with: Any, n_initial: Any, max_predecessors: Any) -> dict[str, Any]:

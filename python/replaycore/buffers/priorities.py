@@ -17,7 +17,7 @@ from replaycore import _validation as check
 
 
 class PriorityMembers:
-    """``alpha``, ``eps``, ``beta`` (settable, to anneal it), ``max_priority`` and ``priorities()``."""
+    """``alpha``, ``eps``, ``weight_normalization``, ``beta`` (settable, to anneal it), ``max_priority`` and ``priorities()``."""
 
     _core: Any
 
@@ -37,6 +37,12 @@ class PriorityMembers:
     def eps(self) -> float:
         self._require_priorities("eps")
         return self._core.options["eps"]
+
+    @property
+    def weight_normalization(self) -> str:
+        """What the importance weights are divided by: ``"memory"`` or ``"batch"``."""
+        self._require_priorities("weight_normalization")
+        return self._core.options["weight_normalization"]
 
     @property
     def beta(self) -> float:

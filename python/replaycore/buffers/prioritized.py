@@ -16,8 +16,9 @@ class PrioritizedReplay(PriorityMembers, ReplayBuffer):
 
     Batches are stratified over the sum tree. New transitions get the largest priority seen
     so far (1.0 at first). Weights are ``(N P(i))^-beta`` divided by the largest weight any live
-    transition could get (the one with the smallest priority). Anneal ``beta`` by assigning
-    ``buffer.beta``.
+    transition could get (the one with the smallest priority; ``weight_normalization="memory"``,
+    Schaul et al.'s) or by the largest weight in the batch (``"batch"``, pfrl's, which the TER
+    code uses). Anneal ``beta`` by assigning ``buffer.beta``.
 
     The sum tree keeps ``p_i^alpha`` as float32 (24-bit relative precision per transition;
     every sum above them is float64), so ``update_priorities`` refuses a ``td_error`` whose
@@ -38,7 +39,8 @@ class PrioritizedReplay(PriorityMembers, ReplayBuffer):
         alpha: float = DEFAULTS["alpha"],
         beta: float = DEFAULTS["beta"],
         eps: float = DEFAULTS["eps"],
+        weight_normalization: str = DEFAULTS["weight_normalization"],
         **common: Any,
     ) -> None:
-        options = priority_options(alpha, beta, eps)
+        options = priority_options(alpha, beta, eps, weight_normalization)
         super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **common)

@@ -19,8 +19,8 @@ class PrioritizedStateReplay(PriorityMembers, ReplayBuffer):
     (so ``q_s = mean |delta| + eps``). New transitions get the largest priority seen so far
     (1.0 at first), as in PER, and count at that value in their state's mean. Weights correct
     toward USR's state-uniform distribution: ``(|S| P(s))^-beta`` divided by the largest weight
-    any live transition could get (the state with the smallest ``q_s``). Anneal ``beta`` by
-    assigning ``buffer.beta``.
+    any live transition could get (the state with the smallest ``q_s``; ``weight_normalization=
+    "memory"``) or by the batch's largest (``"batch"``). Anneal ``beta`` by assigning ``buffer.beta``.
 
     Eviction is exact: the sampleable states are exactly the distinct keys of the live
     transitions, and a state's mean follows its live transitions as they leave. The tree keeps
@@ -42,7 +42,8 @@ class PrioritizedStateReplay(PriorityMembers, ReplayBuffer):
         alpha: float = DEFAULTS["alpha"],
         beta: float = DEFAULTS["beta"],
         eps: float = DEFAULTS["eps"],
+        weight_normalization: str = DEFAULTS["weight_normalization"],
         **common: Any,
     ) -> None:
-        options = priority_options(alpha, beta, eps)
+        options = priority_options(alpha, beta, eps, weight_normalization)
         super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **common)

@@ -23,7 +23,10 @@ class TopologicalReplay(PriorityMembers, ReplayBuffer):
 
     A fraction ``mix_ratio`` of every batch comes from ``mix_with`` (``"prioritized"``, with
     PER weights, or ``"uniform"``) instead; the searched part has weight 1. PER's options
-    (``alpha``, ``beta``, ``eps``) configure the prioritized part; with ``mix_with="uniform"``
+    (``alpha``, ``beta``, ``eps``, ``weight_normalization``) configure the prioritized part:
+    ``weight_normalization="batch"`` divides its weights by the largest among the mixed rows
+    alone, as the TER code's ``bias_correction='none'`` mixing does, so both parts carry
+    comparable weight; with ``mix_with="uniform"``
     the buffer keeps no priorities (``has_priorities`` is False) and PER's members
     (``beta``, ``max_priority``, ``priorities()``) raise AttributeError. A TopologicalReplay is
     not a :class:`~replaycore.PrioritizedReplay`.
@@ -46,11 +49,12 @@ class TopologicalReplay(PriorityMembers, ReplayBuffer):
         alpha: float = DEFAULTS["alpha"],
         beta: float = DEFAULTS["beta"],
         eps: float = DEFAULTS["eps"],
+        weight_normalization: str = DEFAULTS["weight_normalization"],
         **common: Any,
     ) -> None:
         options = {
             **topological_options(mix_ratio, mix_with, n_initial, max_predecessors),
-            **priority_options(alpha, beta, eps),
+            **priority_options(alpha, beta, eps, weight_normalization),
         }
         super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **common)
 
