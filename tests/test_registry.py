@@ -31,6 +31,26 @@ def test_the_sb3_buffers_follow_the_table():
     assert list(sb3.SB3_BUFFERS) == list(rc.BUFFERS)
     for name, cls in sb3.SB3_BUFFERS.items():
         assert cls.replaycore_class is rc.BUFFERS[name]
+        assert getattr(sb3, cls.__name__) is cls and cls.__name__ in sb3.__all__  # importable by name
+
+
+def test_every_buffer_and_its_sb3_class_is_in_the_reference_and_the_docs_home():
+    docs = README.parent / "docs"
+    buffers, sb3_page, home = ((docs / p).read_text() for p in ("reference/buffers.md", "reference/sb3.md", "index.md"))
+    for name, cls in rc.BUFFERS.items():
+        assert f"::: replaycore.{cls.__name__}\n" in buffers
+        assert f"- {cls.__name__}Buffer\n" in sb3_page
+        assert f"({name.upper()})" in home
+
+
+def test_the_sweep_help_names_every_buffer_as_its_default(capsys):
+    pytest.importorskip("gymnasium")
+    from replaycore.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert f"(default: {','.join(rc.BUFFERS)})" in help_text
 
 
 @pytest.mark.parametrize("name", list(rc.BUFFERS))

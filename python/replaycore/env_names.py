@@ -58,14 +58,13 @@ def check_env(name: str) -> str:
     env_id = resolve_env_id(name)
     if name.lower() in ENV_IDS or env_id == UMAZE_ID:
         return env_id
-    import gymnasium as gym
+    from replaycore._extras import require
 
+    gym = require("gymnasium", f"the environment {name!r}")
     if family == "minigrid":
-        import minigrid  # noqa: F401  (registers the MiniGrid-* ids)
+        require("minigrid", f"the environment {name!r}")  # registers the MiniGrid-* ids
     elif not any(key.startswith("MinAtar/") for key in gym.registry):
-        import minatar.gym
-
-        minatar.gym.register_envs()
+        require("minatar.gym", f"the environment {name!r}").register_envs()
     if env_id not in gym.registry:
         raise ValueError(
             f"unknown environment {name!r}: no such {family} id in gymnasium's registry; expected one of {ENV_CHOICES}"

@@ -52,11 +52,9 @@ class TorchBatch(NamedTuple):
 
 
 def _import_torch() -> Any:
-    try:
-        import torch
-    except ImportError as error:  # pragma: no cover - exercised only without torch
-        raise ImportError("replaycore's torch output needs torch: pip install 'replaycore[torch]'") from error
-    return torch
+    from replaycore._extras import require
+
+    return require("torch", "replaycore's torch output")
 
 
 def resolve_device(device: Any = None) -> torch.device:

@@ -30,12 +30,10 @@ KIND_TITLES = {"transition": "transitions", "state": "states", "state_action": "
 
 
 def _pyplot():
-    import matplotlib
+    from replaycore._extras import require
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    require("matplotlib", "replaycore.analysis.plots").use("Agg")
+    return require("matplotlib.pyplot", "replaycore.analysis.plots")
 
 
 def _compact_count(value: float, _position: int = 0) -> str:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from replaycore._extras import require
+
 _EXPORTS = {
     "DQNAgent": "replaycore.dqn.agent",
     "UpdateResult": "replaycore.dqn.agent",
@@ -31,6 +33,8 @@ def __getattr__(name: str) -> Any:
         module = _EXPORTS[name]
     except KeyError:
         raise AttributeError(f"module 'replaycore.dqn' has no attribute {name!r}") from None
+    if module != "replaycore.dqn.config":  # TrainConfig alone works without torch
+        require("torch", f"replaycore.dqn.{name}")
     return getattr(importlib.import_module(module), name)
 
 

@@ -17,6 +17,10 @@ builds one by short name (:data:`ENV_NAMES`) or full gymnasium id:
 Time limits arrive as ``truncated``, never as ``terminated``.
 """
 
-from replaycore.envs.registry import ENV_IDS, ENV_NAMES, make_env, resolve_env_id
+from replaycore._extras import require
+
+require("gymnasium", "replaycore.envs")
+
+from replaycore.envs.registry import ENV_IDS, ENV_NAMES, make_env, resolve_env_id  # noqa: E402
 
 __all__ = ["ENV_IDS", "ENV_NAMES", "make_env", "resolve_env_id"]

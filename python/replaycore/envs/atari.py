@@ -22,6 +22,8 @@ from typing import Any
 
 import gymnasium as gym
 
+from replaycore._extras import require
+
 # Machado et al. (2018), "Revisiting the Arcade Learning Environment", and the v5 default.
 DEFAULT_STICKY_ACTIONS = 0.25
 DEFAULT_FRAME_STACK = 4
@@ -49,10 +51,7 @@ def make_atari_env(
 
     ``ale_options`` go to ``gymnasium.make`` (for example ``full_action_space=True``).
     """
-    try:
-        import ale_py
-    except ImportError as error:
-        raise ImportError("Atari environments need ale-py: pip install 'replaycore[atari]'") from error
+    ale_py = require("ale_py", f"the environment {name!r}")
     if not isinstance(sticky_actions, (int, float)) or not 0.0 <= sticky_actions <= 1.0:
         raise ValueError(f"sticky_actions: expected a probability in [0, 1], got {sticky_actions!r}")
     if not isinstance(frame_stack, int) or isinstance(frame_stack, bool) or frame_stack < 1:

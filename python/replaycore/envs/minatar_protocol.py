@@ -16,6 +16,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from replaycore._extras import require
+
 DEFAULT_STICKY_ACTIONS = 0.1
 
 
@@ -33,12 +35,12 @@ class UInt8Observation(gym.ObservationWrapper):
 def make_minatar(env_id: str, *, sticky_actions: float | None, full_action_set: bool = False) -> gym.Env:
     """Builds ``MinAtar/<Game>-v0|v1`` with uint8 observations and the given sticky actions;
     ``full_action_set`` builds the game's ``-v0`` (6 actions) whichever version ``env_id`` names."""
-    import minatar.gym
+    minatar_gym = require("minatar.gym", f"the environment {env_id!r}")
 
     if full_action_set:
         env_id = env_id.rsplit("-v", 1)[0] + "-v0"
     if env_id not in gym.registry:
-        minatar.gym.register_envs()
+        minatar_gym.register_envs()
     sticky = DEFAULT_STICKY_ACTIONS if sticky_actions is None else float(sticky_actions)
     if not 0.0 <= sticky <= 1.0:
         raise ValueError(f"sticky_actions: expected a probability in [0, 1], got {sticky}")

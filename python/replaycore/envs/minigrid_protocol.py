@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from replaycore._extras import require
 from replaycore.observation_modes import check_observation
 
 IMAGE_SIZE = 40
@@ -82,7 +83,7 @@ class FullSymbolic(gym.ObservationWrapper):
     """minigrid's fully observed grid encoding, (width, height, 3) uint8."""
 
     def __init__(self, env: gym.Env) -> None:
-        from minigrid.wrappers import FullyObsWrapper
+        FullyObsWrapper = require("minigrid.wrappers", "replaycore.envs.minigrid_protocol").FullyObsWrapper
 
         self._full = FullyObsWrapper(env)
         super().__init__(env)
@@ -156,8 +157,7 @@ OBSERVATION_WRAPPERS = {"image": ResizedFullRGB, "symbolic": FullSymbolic, "plan
 
 def make_minigrid(env_id: str, *, observation: str, fixed_layout: bool, seed: int | None) -> gym.Env:
     """Builds a MiniGrid env with the TER protocol; see the module docstring."""
-    import minigrid  # noqa: F401  (registers the MiniGrid-* ids)
-    from minigrid.wrappers import ReseedWrapper
+    ReseedWrapper = require("minigrid.wrappers", f"the environment {env_id!r}").ReseedWrapper  # registers MiniGrid-*
 
     env = gym.make(env_id)
     skip_partial_view(env.unwrapped)

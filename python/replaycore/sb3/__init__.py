@@ -11,15 +11,15 @@ In a CleanRL-style script, replace ``stable_baselines3.common.buffers.ReplayBuff
 of the buffer classes; the constructor and ``add``/``sample`` calls stay as they are.
 """
 
-try:
-    import stable_baselines3  # noqa: F401
-except ImportError as error:  # pragma: no cover - exercised only without the extra
-    raise ImportError("replaycore.sb3 needs stable-baselines3: pip install 'replaycore[sb3]'") from error
+from replaycore._extras import require
+
+require("stable_baselines3", "replaycore.sb3")
 
 from replaycore.sb3.base import ReplaycoreReplayBuffer  # noqa: E402
 from replaycore.sb3.buffers import (  # noqa: E402
     SB3_BUFFERS,
     PrioritizedReplayBuffer,
+    PrioritizedStateReplayBuffer,
     TopologicalReplayBuffer,
     UniformReplayBuffer,
     UniformStateActionReplayBuffer,
@@ -32,6 +32,7 @@ __all__ = [
     "DQN",
     "SB3_BUFFERS",
     "PrioritizedReplayBuffer",
+    "PrioritizedStateReplayBuffer",
     "ReplaycoreReplayBuffer",
     "TopologicalReplayBuffer",
     "UniformReplayBuffer",

@@ -14,6 +14,7 @@ from typing import Any
 from replaycore.buffers import (
     BUFFERS,
     PrioritizedReplay,
+    PrioritizedStateReplay,
     ReplayBuffer,
     TopologicalReplay,
     UniformReplay,
@@ -76,6 +77,17 @@ class UniformStateActionReplayBuffer(ReplaycoreReplayBuffer):
     replaycore_class = UniformStateActionReplay
 
 
+class PrioritizedStateReplayBuffer(_PriorityForwarding):
+    """PSR (:class:`replaycore.PrioritizedStateReplay`): a stored state with probability ∝ (its
+    mean ``|δ|`` + ``eps``)^``alpha``, then one of its transitions; options ``alpha``, ``beta``,
+    ``eps``, ``encoder``.
+
+    As with PER, use :class:`replaycore.sb3.DQN` to weight the loss and update priorities.
+    """
+
+    replaycore_class = PrioritizedStateReplay
+
+
 def _generated(core_class: type[ReplayBuffer]) -> type[ReplaycoreReplayBuffer]:
     namespace: dict[str, Any] = {
         "replaycore_class": core_class,
@@ -93,6 +105,7 @@ _WRITTEN: dict[type[ReplayBuffer], type[ReplaycoreReplayBuffer]] = {
         TopologicalReplayBuffer,
         UniformStateReplayBuffer,
         UniformStateActionReplayBuffer,
+        PrioritizedStateReplayBuffer,
     )
 }
 
