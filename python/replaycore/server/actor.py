@@ -1,0 +1,338 @@
+"""The replay server's Ray actor: one replaycore buffer behind an asyncio event loop.
+
+Every method runs on the actor's one event-loop thread, so buffer calls never overlap and a
+chunk's ``add_batch`` (all rows checked before any is stored) is atomic with respect to every
+sample: a sample sees all of a chunk or none of it. Calls that the rate limiter holds back
+``await`` a condition, so a waiting insert never blocks a sample (or the reverse).
+
+Chunks of one writer are applied in their sequence order (``seq`` 1, 2, ...): a chunk that
+arrives early waits for its predecessor, and a chunk whose ``seq`` was already applied is
+acknowledged again without being stored, so resending after a restart stores each chunk once.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import time
+import uuid
+from typing import Any
+
+import numpy as np
+
+import replaycore as rc
+from replaycore.buffers.base import ReplayBuffer
+from replaycore.server import checkpoints
+from replaycore.server.errors import RateLimiterTimeout, ServerClosed
+from replaycore.server.rate_limiter import RateLimiter
+
+# The make_buffer arguments a writer needs to check rows exactly as the buffer does.
+STORAGE_ARGUMENTS = ("obs_shape", "obs_dtype", "action_shape", "action_dtype", "frame_stack", "frame_axis")
+
+
+class ServerActor:
+    """The actor class; users hold a :class:`replaycore.server.ReplayServer` instead."""
+
+    def __init__(
+        self,
+        buffer_name: str,
+        buffer_kwargs: dict[str, Any],
+        limiter: RateLimiter,
+        checkpoint_dir: str | None,
+        checkpoint_every: int | None,
+        checkpoint_interval: float | None,
+        restartable: bool,
+    ) -> None:
+        self._name = buffer_name
+        self._kwargs = dict(buffer_kwargs)
+        self._limiter = limiter
+        self._checkpoint_dir = checkpoint_dir
+        self._checkpoint_every = checkpoint_every
+        self._checkpoint_interval = checkpoint_interval
+        self._restartable = restartable
+        self._incarnation = uuid.uuid4().hex  # new on every (re)start: stale priority updates are dropped
+        self._closed = False
+        self._changed: asyncio.Event | None = None  # set (and replaced) whenever the counters change
+        self._reset_state()
+        self._buffer: ReplayBuffer = rc.make_buffer(buffer_name, **self._kwargs)
+        self._restored_from: str | None = None
+        if checkpoint_dir is not None:
+            folder = checkpoints.latest(checkpoint_dir)
+            if folder is not None:
+                self._restore(folder)
+                self._restored_from = folder
+        self._last_checkpoint_time = time.monotonic()
+        self._last_checkpoint_inserts = self._inserts
+
+    # -- state ----------------------------------------------------------------------------
+    def _reset_state(self) -> None:
+        self._inserts = 0  # transitions accepted (the limiter's insert counter)
+        self._samples = 0  # transitions sampled (a batch of B counts B)
+        self._applied: dict[str, int] = {}  # writer id -> last applied chunk seq
+        self._durable: dict[str, int] = {}  # writer id -> last chunk seq inside the newest checkpoint
+        self._writer_rows: dict[str, int] = {}
+        self._writer_envs: dict[str, int] = {}
+        self._stats = {
+            "insert_calls": 0,
+            "sample_calls": 0,
+            "insert_waits": 0,
+            "sample_waits": 0,
+            "insert_wait_s": 0.0,
+            "sample_wait_s": 0.0,
+            "duplicate_chunks": 0,
+            "stale_priority_rows": 0,
+            "checkpoints": 0,
+        }
+        self._started = time.monotonic()
+
+    def _state(self) -> dict[str, Any]:
+        return {
+            "buffer_name": self._name,
+            "inserts": self._inserts,
+            "samples": self._samples,
+            "applied": dict(self._applied),
+            "writer_rows": dict(self._writer_rows),
+            "writer_envs": dict(self._writer_envs),
+            "stats": dict(self._stats),
+        }
+
+    def _restore(self, folder: str) -> None:
+        buffer, state = checkpoints.read(folder)
+        if state["buffer_name"] != self._name or type(buffer) is not type(self._buffer):
+            raise ValueError(
+                f"path: the checkpoint {folder!r} holds a {state['buffer_name']!r} server, expected {self._name!r}"
+            )
+        for attribute in ("capacity", "obs_shape", "obs_dtype", "action_shape", "action_dtype", "n_step"):
+            if getattr(buffer, attribute) != getattr(self._buffer, attribute):
+                raise ValueError(
+                    f"path: the checkpoint {folder!r} has {attribute}={getattr(buffer, attribute)!r}, "
+                    f"this server {getattr(self._buffer, attribute)!r}"
+                )
+        self._buffer = buffer
+        self._inserts = int(state["inserts"])
+        self._samples = int(state["samples"])
+        self._applied = dict(state["applied"])
+        self._durable = dict(state["applied"])
+        self._writer_rows = dict(state["writer_rows"])
+        self._writer_envs = dict(state["writer_envs"])
+        self._stats.update(state["stats"])
+
+    def _notify(self) -> None:
+        # Wakes every waiter; each re-checks its own condition (O(waiters) per change).
+        if self._changed is not None:
+            self._changed.set()
+            self._changed = None
+
+    def _change_event(self) -> asyncio.Event:
+        if self._changed is None:  # created on the actor's event loop, on first use
+            self._changed = asyncio.Event()
+        return self._changed
+
+    async def _wait_until(self, ready, timeout: float | None, what: str) -> float:
+        """Waits until ``ready()`` or the server closes; returns the seconds waited.
+        Raises ServerClosed or RateLimiterTimeout."""
+        if self._closed or ready():
+            if self._closed:
+                raise ServerClosed(f"{what}: the replay server is closed")
+            return 0.0
+        start = time.monotonic()
+        deadline = None if timeout is None else start + timeout
+        while not self._closed and not ready():
+            remaining = None if deadline is None else deadline - time.monotonic()
+            if remaining is not None and remaining <= 0:
+                raise RateLimiterTimeout(
+                    f"{what}: waited {timeout:g} s for the rate limiter; "
+                    f"{self._limiter.describe(self._inserts, self._samples, len(self._buffer))}"
+                )
+            try:
+                await asyncio.wait_for(self._change_event().wait(), remaining)
+            except asyncio.TimeoutError:
+                pass
+        if self._closed:
+            raise ServerClosed(f"{what}: the replay server is closed")
+        return time.monotonic() - start
+
+    # -- writers --------------------------------------------------------------------------
+    async def spec(self) -> dict[str, Any]:
+        return {
+            "buffer_name": self._name,
+            "storage": {k: self._kwargs[k] for k in STORAGE_ARGUMENTS if k in self._kwargs},
+            "n_step": self._buffer.n_step,
+            "capacity": self._buffer.capacity,
+            "has_priorities": self._buffer.has_priorities,
+            "limiter": self._limiter,
+            "restartable": self._restartable,
+            "checkpointing": self._checkpoint_dir is not None,
+            "incarnation": self._incarnation,
+        }
+
+    async def register(self, writer_id: str, num_envs: int) -> int:
+        """Registers (or re-registers after a restart) a writer; returns its last applied seq."""
+        if self._closed:
+            raise ServerClosed("register: the replay server is closed")
+        self._writer_envs[writer_id] = num_envs
+        self._applied.setdefault(writer_id, 0)
+        self._writer_rows.setdefault(writer_id, 0)
+        return self._applied[writer_id]
+
+    async def insert(self, writer_id: str, seq: int, chunk: dict[str, np.ndarray], timeout: float | None):
+        """Stores one chunk (all rows or none) once it is this writer's turn and the limiter
+        allows it; returns ``(seq, durable_seq)``: the writer may drop its copies of chunks up
+        to ``durable_seq``, which the newest checkpoint holds."""
+        if self._closed:
+            raise ServerClosed("insert: the replay server is closed")
+        if writer_id not in self._applied:
+            raise ValueError(f"writer_id: {writer_id!r} is not registered with this server")
+        rows = int(len(chunk["reward"]))
+        if seq > self._applied[writer_id]:
+            waited = await self._wait_until(
+                lambda: (
+                    seq <= self._applied[writer_id] + 1
+                    and (
+                        seq <= self._applied[writer_id]
+                        or self._limiter.can_insert(self._inserts, self._samples, len(self._buffer), rows)
+                    )
+                ),
+                timeout,
+                "insert",
+            )
+            if waited > 0:
+                self._stats["insert_waits"] += 1
+                self._stats["insert_wait_s"] += waited
+        if seq <= self._applied[writer_id]:
+            self._stats["duplicate_chunks"] += 1
+            return seq, self._durable_seq(writer_id)
+        self._buffer.add_batch(
+            chunk["obs"], chunk["action"], chunk["reward"], chunk["next_obs"], chunk["terminated"], chunk["truncated"]
+        )
+        self._inserts += rows
+        self._applied[writer_id] = seq
+        self._writer_rows[writer_id] += rows
+        self._stats["insert_calls"] += 1
+        self._notify()
+        self._maybe_checkpoint()
+        return seq, self._durable_seq(writer_id)
+
+    def _durable_seq(self, writer_id: str) -> int:
+        if self._checkpoint_dir is None:
+            return self._applied[writer_id]  # nothing survives a restart: nothing to resend
+        return self._durable.get(writer_id, 0)
+
+    # -- the learner ----------------------------------------------------------------------
+    async def sample(self, batch_size: int, timeout: float | None):
+        """``(incarnation, batch)`` once the limiter allows ``batch_size`` samples."""
+        if self._closed:
+            raise ServerClosed("sample: the replay server is closed")
+        waited = await self._wait_until(
+            lambda: self._limiter.can_sample(self._inserts, self._samples, len(self._buffer), batch_size),
+            timeout,
+            "sample",
+        )
+        if waited > 0:
+            self._stats["sample_waits"] += 1
+            self._stats["sample_wait_s"] += waited
+        batch = self._buffer.sample(batch_size)
+        self._samples += batch_size
+        self._stats["sample_calls"] += 1
+        self._notify()
+        return self._incarnation, batch
+
+    async def update_priorities(self, incarnation: str | None, index: np.ndarray, td_error: np.ndarray) -> int:
+        """Updates the rows still live; rows evicted since they were sampled, and batches drawn
+        before a restart (another incarnation), are skipped. Returns the rows updated."""
+        index = np.asarray(index)
+        td_error = np.asarray(td_error)
+        if incarnation is not None and incarnation != self._incarnation:
+            self._stats["stale_priority_rows"] += int(index.size)
+            return 0
+        if index.ndim == 1 and td_error.shape == index.shape and index.dtype.kind in "iu":
+            live = index >= self._buffer.oldest_index
+            if not live.all():
+                self._stats["stale_priority_rows"] += int((~live).sum())
+                index, td_error = index[live], td_error[live]
+        self._buffer.update_priorities(index, td_error)  # the buffer's own checks and errors
+        return int(index.size)
+
+    # -- reading --------------------------------------------------------------------------
+    async def size(self) -> int:
+        return len(self._buffer)
+
+    async def replay_counts(self, kind: str) -> np.ndarray:
+        return self._buffer.replay_counts(kind)  # type: ignore[arg-type]
+
+    async def replay_keys(self, kind: str) -> np.ndarray:
+        return self._buffer.replay_keys(kind)  # type: ignore[arg-type]
+
+    async def get(self, index: np.ndarray):
+        return self._buffer.get(index)
+
+    async def live_range(self) -> tuple[int, int]:
+        return self._buffer.oldest_index, self._buffer.total_added
+
+    async def stats(self) -> dict[str, Any]:
+        elapsed = max(time.monotonic() - self._started, 1e-9)
+        stats = dict(self._stats)
+        stats.update(
+            size=len(self._buffer),
+            capacity=self._buffer.capacity,
+            inserts=self._inserts,
+            samples=self._samples,
+            insert_rate=self._inserts / elapsed,
+            sample_rate=self._samples / elapsed,
+            samples_per_insert=self._samples / self._inserts if self._inserts else 0.0,
+            writers={
+                w: {"rows": self._writer_rows[w], "num_envs": self._writer_envs.get(w), "seq": s}
+                for w, s in self._applied.items()
+            },
+            incarnation=self._incarnation,
+            restored_from=self._restored_from,
+            closed=self._closed,
+        )
+        return stats
+
+    async def ping(self) -> str:
+        return self._incarnation
+
+    # -- checkpoints ----------------------------------------------------------------------
+    def _maybe_checkpoint(self) -> None:
+        if self._checkpoint_dir is None:
+            return
+        due = (
+            self._checkpoint_every is not None
+            and self._inserts - self._last_checkpoint_inserts >= self._checkpoint_every
+        )
+        if self._checkpoint_interval is not None:
+            due = due or time.monotonic() - self._last_checkpoint_time >= self._checkpoint_interval
+        if due:
+            self._write_checkpoint(self._checkpoint_dir)
+
+    def _write_checkpoint(self, root: str) -> str:
+        self._stats["checkpoints"] += 1
+        folder = checkpoints.write(root, self._buffer, self._state())
+        if root == self._checkpoint_dir:
+            self._durable = dict(self._applied)
+            self._last_checkpoint_time = time.monotonic()
+            self._last_checkpoint_inserts = self._inserts
+        return folder
+
+    async def checkpoint(self) -> str:
+        """Writes a scheduled-style checkpoint now (into ``checkpoint_dir``)."""
+        if self._checkpoint_dir is None:
+            raise ValueError("checkpoint: this server has no checkpoint_dir")
+        return self._write_checkpoint(self._checkpoint_dir)
+
+    async def save(self, path: str) -> str:
+        return self._write_checkpoint(os.fspath(path))
+
+    async def load(self, path: str) -> None:
+        folder = checkpoints.latest(os.fspath(path))
+        if folder is None:
+            raise FileNotFoundError(f"path: no replay server checkpoint under {path!r}")
+        self._restore(folder)
+        self._notify()
+
+    # -- shutdown -------------------------------------------------------------------------
+    async def close(self) -> None:
+        """Refuses every later call and wakes every waiting one with ServerClosed."""
+        self._closed = True
+        self._notify()

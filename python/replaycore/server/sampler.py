@@ -1,0 +1,174 @@
+"""``Sampler``: the learner's side, with ``prefetch`` sample requests kept in flight.
+
+``sample()`` returns the oldest request's batch and sends a new request before waiting, so
+while the learner trains on one batch the server already draws the next ``prefetch``. A
+prefetched batch is drawn before the priority updates of the batches ahead of it (the
+staleness Ape-X also has); ``prefetch=0`` makes every call a fresh round trip.
+
+Batches arrive through Ray's object store as a :class:`replaycore.Batch` of numpy arrays
+(read-only views of the received object, no further copy). With ``device=`` they become torch
+tensors (:func:`replaycore.torch_output.batch_to_torch`): torch cannot share read-only memory, so
+each array is copied once (into pinned memory for CUDA, then transferred without blocking).
+
+``update_priorities`` is sent without waiting; an error it raises on the server (the buffer's
+own ValueError for a bad ``td_error``) is raised by the next ``sample``, ``update_priorities`` or
+:meth:`flush`. Rows evicted since they were sampled, and batches from before a server restart,
+are skipped by the server.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from typing import Any
+
+import numpy as np
+
+from replaycore import _validation as check
+from replaycore.server import connection
+
+_MAX_PENDING_UPDATES = 8  # updates sent and not yet confirmed before update_priorities waits
+
+
+def _to_numpy(values: Any) -> np.ndarray:
+    if hasattr(values, "detach"):  # a torch tensor, on any device
+        values = values.detach().cpu().numpy()
+    return np.asarray(values)
+
+
+class Sampler:
+    """Samples batches of ``batch_size`` from a :class:`ReplayServer` (module docstring).
+
+    Parameters
+    ----------
+    server:
+        The :class:`ReplayServer`.
+    batch_size:
+        Transitions per batch.
+    prefetch:
+        Requests kept in flight beyond the batch being returned (0: none).
+    device:
+        None for numpy arrays; ``"cpu"``, ``"cuda"`` or a ``torch.device`` for tensors.
+    timeout:
+        Seconds a request may wait for the rate limiter before RateLimiterTimeout (None: for ever).
+    reconnect_timeout:
+        Seconds to wait for a restarted server before ServerUnavailable (None: for ever).
+    """
+
+    def __init__(
+        self,
+        server: Any,
+        batch_size: int,
+        *,
+        prefetch: int = 2,
+        device: Any = None,
+        timeout: float | None = 300.0,
+        reconnect_timeout: float | None = 60.0,
+    ) -> None:
+        from replaycore.server.server import ReplayServer, _optional_positive_real
+
+        if not isinstance(server, ReplayServer):
+            raise TypeError(f"server: expected a replaycore.server.ReplayServer, got {type(server).__name__}")
+        self._batch_size = check.positive_int("batch_size", batch_size)
+        self._prefetch = check.integer("prefetch", prefetch, minimum=0)
+        self._timeout = _optional_positive_real("timeout", timeout)
+        self._reconnect_timeout = _optional_positive_real("reconnect_timeout", reconnect_timeout)
+        limiter = server.rate_limiter
+        if math.isfinite(limiter.window) and self._batch_size > limiter.window / 2:
+            raise ValueError(
+                f"batch_size: expected at most half the rate limiter's range ({limiter.window / 2:g}), so that "
+                f"inserts and samples cannot block each other, got {self._batch_size}"
+            )
+        self._device = None
+        if device is not None:
+            from replaycore.torch_output import resolve_device
+
+            self._device = resolve_device(device)
+        self._server = server
+        self._actor = server.actor
+        self._requests: collections.deque[Any] = collections.deque()
+        self._updates: collections.deque[Any] = collections.deque()
+        self._incarnation: str | None = None
+        self.reconnects = 0
+
+    def _request(self) -> None:
+        self._requests.append(self._actor.sample.remote(self._batch_size, self._timeout))
+
+    def sample(self):
+        """The next batch: a :class:`replaycore.Batch`, or a ``TorchBatch`` with ``device``."""
+        self._check_updates(block=False)
+        while True:
+            if not self._requests:
+                self._request()
+            ref = self._requests.popleft()
+            while len(self._requests) < self._prefetch:
+                self._request()
+            try:
+                incarnation, batch = connection.get(ref)
+                break
+            except Exception as error:  # noqa: BLE001
+                if not connection.is_dead(error):
+                    self._requests.clear()
+                    raise
+                connection.wait_for_server(
+                    self._actor, self._server.restartable, self._reconnect_timeout, "sampler", error
+                )
+                self.reconnects += 1
+                self._requests.clear()  # requests to the dead server are lost; ask the new one
+        self._incarnation = incarnation
+        if self._device is None:
+            return batch
+        from replaycore.torch_output import batch_to_torch
+
+        return batch_to_torch(batch, self._device)
+
+    def update_priorities(self, index: Any, td_error: Any) -> None:
+        """Sends the priorities of the last batch's rows; does not wait (module docstring)."""
+        index = _to_numpy(index)
+        td_error = _to_numpy(td_error)
+        self._updates.append(self._actor.update_priorities.remote(self._incarnation, index, td_error))
+        self._check_updates(block=len(self._updates) > _MAX_PENDING_UPDATES)
+
+    def _check_updates(self, block: bool) -> None:
+        while self._updates:
+            ref = self._updates[0]
+            if not block:
+                ready, _ = connection.ray.wait([ref], timeout=0)
+                if not ready:
+                    return
+            block = False
+            self._updates.popleft()
+            try:
+                connection.get(ref)
+            except Exception as error:  # noqa: BLE001
+                if not connection.is_dead(error):
+                    raise
+                # priorities sent to a server that died are lost with it; the restarted server
+                # holds the checkpoint's
+
+    def flush(self) -> None:
+        """Waits until every priority update sent has been applied (and raises its error)."""
+        while self._updates:
+            self._check_updates(block=True)
+
+    def close(self) -> None:
+        """Drops the prefetched requests and waits for the priority updates."""
+        self._requests.clear()
+        try:
+            self.flush()
+        finally:
+            self._updates.clear()
+
+    def __enter__(self) -> Sampler:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self._requests.clear()
+            self._updates.clear()
+
+    @property
+    def batch_size(self) -> int:
+        return self._batch_size

@@ -1,0 +1,328 @@
+"""``Writer``: the buffer's ``add`` / ``add_batch`` on an actor's side, sent to the server in chunks.
+
+Rows are checked as they are added, by a small local buffer with the server's storage
+arguments, so a bad argument raises the buffer's own TypeError or ValueError at the call that
+gave it, and the server only ever receives rows it will store.
+
+**Env index space.** Each writer has ``num_envs`` envs of its own. ``add_batch`` rows follow the
+local buffer's rule (row r of the writer's stream belongs to env ``r % num_envs``), and a chunk
+holds each env's rows as one contiguous run, in order. The server's buffer stores runs as they
+come, so an env's consecutive steps are consecutive transitions there (observations are shared
+and frame stacks dedupe as in a local buffer), and runs of different writers never interleave
+inside an episode:
+
+* with ``n_step == 1`` a run holds whatever rows the env has; a sampled row reads only itself;
+* with ``n_step > 1`` a run holds whole episodes only (it ends on a terminated or truncated
+  row), so an n-step window, which stops at an episode's end, never reads another env's or
+  writer's steps. An env's unfinished episode stays in the writer; :meth:`close` sends it
+  with its last row marked ``truncated`` (the stream stops there: bootstrap, no terminal).
+
+TER's graph joins transitions by state keys, not by position, so it is the same whatever the
+order of chunks.
+
+**Delivery.** Chunks carry sequence numbers; the server applies a writer's chunks once each, in
+order. At most ``max_in_flight`` chunks are unacknowledged: adding more waits for the oldest,
+so a slow (or rate-limited) server slows its writers instead of growing their memory. When the
+server checkpoints, the writer also keeps each acknowledged chunk until a checkpoint holds it;
+after a restart it resends those, and the server skips the ones it already has. A writer that
+dies loses only the rows it has not sent: those since its last chunk.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import uuid
+from typing import Any
+
+import numpy as np
+
+import replaycore as rc
+from replaycore import _validation as check
+from replaycore.server import connection
+from replaycore.server.errors import ServerClosed
+
+_FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "truncated")
+
+
+class _EnvRows:
+    """One env's rows not sent yet; ``ready`` leading rows may go into the next chunk."""
+
+    __slots__ = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "ready")
+
+    def __init__(self) -> None:
+        for field in _FIELDS:
+            setattr(self, field, [])
+        self.ready = 0
+
+    def __len__(self) -> int:
+        return len(self.reward)
+
+    def take(self, count: int) -> dict[str, list[Any]]:
+        taken = {field: getattr(self, field)[:count] for field in _FIELDS}
+        for field in _FIELDS:
+            del getattr(self, field)[:count]
+        self.ready -= count
+        return taken
+
+
+class Writer:
+    """Adds transitions to a :class:`ReplayServer` in chunks (module docstring).
+
+    Parameters
+    ----------
+    server:
+        The :class:`ReplayServer` (its handle pickles into actor processes).
+    num_envs:
+        Envs whose steps this writer adds interleaved, as a local buffer's ``num_envs``.
+    chunk_size:
+        Rows per chunk (a chunk is sent once this many rows are ready; with ``n_step > 1`` it
+        holds whole episodes, so it may be larger).
+    max_in_flight:
+        Chunks sent and not yet acknowledged before adding waits.
+    timeout:
+        Seconds a chunk may wait for the rate limiter before RateLimiterTimeout (None: for ever).
+    reconnect_timeout:
+        Seconds to wait for a restarted server before ServerUnavailable (None: for ever).
+    """
+
+    def __init__(
+        self,
+        server: Any,
+        *,
+        num_envs: int = 1,
+        chunk_size: int = 256,
+        max_in_flight: int = 4,
+        timeout: float | None = 300.0,
+        reconnect_timeout: float | None = 60.0,
+    ) -> None:
+        from replaycore.server.server import ReplayServer, _optional_positive_real
+
+        if not isinstance(server, ReplayServer):
+            raise TypeError(f"server: expected a replaycore.server.ReplayServer, got {type(server).__name__}")
+        self._num_envs = check.positive_int("num_envs", num_envs)
+        self._chunk_size = check.positive_int("chunk_size", chunk_size)
+        self._max_in_flight = check.positive_int("max_in_flight", max_in_flight)
+        self._timeout = _optional_positive_real("timeout", timeout)
+        self._reconnect_timeout = _optional_positive_real("reconnect_timeout", reconnect_timeout)
+        limiter = server.rate_limiter
+        if math.isfinite(limiter.window) and self._chunk_size * limiter.samples_per_insert > limiter.window / 2:
+            raise ValueError(
+                f"chunk_size: expected chunk_size * samples_per_insert <= half the rate limiter's range "
+                f"({limiter.window / 2:g}), so that inserts and samples cannot block each other, got {self._chunk_size}"
+            )
+        self._server = server
+        self._actor = server.actor
+        self._id = uuid.uuid4().hex
+        spec = server.spec
+        self._n_step = int(spec["n_step"])
+        self._keep_until_checkpoint = bool(spec["checkpointing"])
+        storage = dict(spec["storage"])
+        self._validator = rc.make_buffer(
+            "uer", capacity=max(64, 2 * self._num_envs), num_envs=self._num_envs, track_states=False, **storage
+        )
+        self._obs_dtype = self._validator.obs_dtype
+        self._action_dtype = self._validator.action_dtype
+        self._envs = [_EnvRows() for _ in range(self._num_envs)]
+        self._next_env = 0
+        self._ready = 0  # rows of all envs that may go into a chunk
+        self._seq = 0  # the last chunk's sequence number
+        self._in_flight: collections.deque[tuple[int, int, Any]] = collections.deque()  # (seq, rows, ref)
+        self._kept: collections.OrderedDict[int, dict[str, np.ndarray]] = collections.OrderedDict()
+        self._failed: BaseException | None = None
+        self._closed = False
+        self.rows_sent = 0
+        self.rows_acknowledged = 0
+        self.reconnects = 0
+        self._acked_through = 0  # the highest chunk seq acknowledged so far
+        self._call(lambda: connection.get(self._actor.register.remote(self._id, self._num_envs)))
+
+    # -- adding ---------------------------------------------------------------------------
+    def add(
+        self, obs: Any, action: Any, reward: float, next_obs: Any, terminated: bool, truncated: bool = False
+    ) -> None:
+        """A local buffer's ``add``: the same checks and errors, then the row joins its env's run."""
+        self._check_open()
+        self._validator.add(obs, action, reward, next_obs, terminated, truncated)
+        self._append(
+            self._next_env,
+            np.array(obs, dtype=self._obs_dtype),
+            np.array(action, dtype=self._action_dtype),
+            float(reward),
+            np.array(next_obs, dtype=self._obs_dtype),
+            bool(terminated),
+            bool(truncated),
+        )
+        self._next_env = (self._next_env + 1) % self._num_envs
+        self._maybe_send()
+
+    def add_batch(
+        self, obs: Any, action: Any, reward: Any, next_obs: Any, terminated: Any, truncated: Any = None
+    ) -> None:
+        """A local buffer's ``add_batch``: every row checked before any is kept; row r goes to
+        env ``(rows added so far + r) % num_envs``."""
+        self._check_open()
+        self._validator.add_batch(obs, action, reward, next_obs, terminated, truncated)
+        obs = np.asarray(obs, dtype=self._obs_dtype)
+        next_obs = np.asarray(next_obs, dtype=self._obs_dtype)
+        action = np.asarray(action, dtype=self._action_dtype)
+        reward = np.asarray(reward, dtype=np.float64)
+        terminated = np.asarray(terminated, dtype=bool)
+        truncated = np.zeros(len(reward), bool) if truncated is None else np.asarray(truncated, dtype=bool)
+        for row in range(len(reward)):
+            self._append(
+                self._next_env,
+                obs[row].copy(),
+                action[row].copy(),
+                float(reward[row]),
+                next_obs[row].copy(),
+                bool(terminated[row]),
+                bool(truncated[row]),
+            )
+            self._next_env = (self._next_env + 1) % self._num_envs
+        self._maybe_send()
+
+    def _append(self, env: int, obs, action, reward, next_obs, terminated: bool, truncated: bool) -> None:
+        rows = self._envs[env]
+        rows.obs.append(obs)
+        rows.action.append(action)
+        rows.reward.append(reward)
+        rows.next_obs.append(next_obs)
+        rows.terminated.append(terminated)
+        rows.truncated.append(truncated)
+        if self._n_step == 1 or terminated or truncated:
+            self._ready += len(rows) - rows.ready  # the run up to an episode's end is complete
+            rows.ready = len(rows)
+
+    def _maybe_send(self) -> None:
+        if self._ready >= self._chunk_size:
+            self._send()
+
+    # -- sending --------------------------------------------------------------------------
+    def _send(self) -> None:
+        """Sends every ready row as one chunk, then waits while more than max_in_flight are out."""
+        if self._ready == 0:
+            return
+        parts = [rows.take(rows.ready) for rows in self._envs if rows.ready]
+        self._ready = 0
+        chunk = {
+            "obs": np.stack([o for part in parts for o in part["obs"]]),
+            "action": np.stack([a for part in parts for a in part["action"]]),
+            "reward": np.array([r for part in parts for r in part["reward"]], dtype=np.float64),
+            "next_obs": np.stack([o for part in parts for o in part["next_obs"]]),
+            "terminated": np.array([t for part in parts for t in part["terminated"]], dtype=bool),
+            "truncated": np.array([t for part in parts for t in part["truncated"]], dtype=bool),
+        }
+        self._seq += 1
+        self.rows_sent += len(chunk["reward"])
+        self._kept[self._seq] = chunk
+        self._submit(self._seq, chunk)
+        self._drain(self._max_in_flight)
+
+    def _submit(self, seq: int, chunk: dict[str, np.ndarray]) -> None:
+        rows = len(chunk["reward"])
+        self._in_flight.append((seq, rows, self._actor.insert.remote(self._id, seq, chunk, self._timeout)))
+
+    def _drain(self, limit: int) -> None:
+        """Waits for the oldest chunks until at most ``limit`` are unacknowledged."""
+        while len(self._in_flight) > limit:
+            seq, rows, ref = self._in_flight[0]
+            try:
+                _, durable = connection.get(ref)
+            except Exception as error:  # noqa: BLE001
+                if connection.is_dead(error):
+                    self._reconnect(error)
+                    continue
+                self._failed = error
+                self._in_flight.clear()
+                raise
+            self._in_flight.popleft()
+            if seq > self._acked_through:
+                self._acked_through = seq
+                self.rows_acknowledged += rows
+            self._forget_through(seq if not self._keep_until_checkpoint else durable)
+
+    def _forget_through(self, seq: int) -> None:
+        while self._kept and next(iter(self._kept)) <= seq:
+            self._kept.popitem(last=False)
+
+    def _reconnect(self, error: BaseException) -> None:
+        """Waits for the restarted server, then resends every kept chunk it does not hold."""
+        connection.wait_for_server(self._actor, self._server.restartable, self._reconnect_timeout, "writer", error)
+        applied = self._call(lambda: connection.get(self._actor.register.remote(self._id, self._num_envs)))
+        self.reconnects += 1
+        self._in_flight.clear()
+        self._forget_through(applied)
+        missing = [seq for seq in range(applied + 1, self._seq + 1) if seq not in self._kept]
+        if missing:  # cannot happen while checkpoints hold every chunk they acknowledged as durable
+            raise RuntimeError(f"writer: chunks {missing} are neither on the restarted server nor kept")
+        for seq, chunk in self._kept.items():
+            if seq > applied:
+                self._submit(seq, chunk)
+
+    def _call(self, fn):
+        while True:
+            try:
+                return fn()
+            except Exception as error:  # noqa: BLE001
+                if not connection.is_dead(error):
+                    raise
+                connection.wait_for_server(
+                    self._actor, self._server.restartable, self._reconnect_timeout, "writer", error
+                )
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ServerClosed("writer: this writer is closed")
+        if self._failed is not None:
+            raise type(self._failed)(f"writer: an earlier chunk failed: {self._failed}")
+
+    # -- public ---------------------------------------------------------------------------
+    def flush(self) -> None:
+        """Sends every ready row and waits until the server has applied every chunk sent.
+        With ``n_step > 1``, episodes still running stay in the writer (module docstring)."""
+        self._check_open()
+        self._send()
+        self._drain(0)
+
+    def close(self) -> None:
+        """Ends unfinished episodes (``n_step > 1``: last row truncated), flushes, and refuses later adds."""
+        if self._closed:
+            return
+        if self._failed is None:
+            for rows in self._envs:
+                if len(rows) > rows.ready:
+                    rows.truncated[-1] = True
+                    self._ready += len(rows) - rows.ready
+                    rows.ready = len(rows)
+            self.flush()
+        self._closed = True
+
+    def __enter__(self) -> Writer:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.close()
+        else:
+            try:
+                self.close()
+            except Exception:  # noqa: BLE001 - the exception already propagating is the one to see
+                self._closed = True
+
+    @property
+    def writer_id(self) -> str:
+        return self._id
+
+    @property
+    def num_envs(self) -> int:
+        return self._num_envs
+
+    @property
+    def pending(self) -> int:
+        """Rows added and not sent yet (what dies with this writer)."""
+        return sum(len(rows) for rows in self._envs)
+
+    @property
+    def in_flight(self) -> int:
+        return len(self._in_flight)
