@@ -157,6 +157,43 @@ def test_priority_error_max_clips_the_errors_priorities_come_from(tmp_path, erro
         assert np.all(replayed <= error_max + eps + 1e-12) and np.any(replayed > 0.9 * error_max)
 
 
+@pytest.mark.parametrize("units", ["scaled", "env"])
+def test_priorities_come_from_td_errors_in_the_stated_units(tmp_path, monkeypatch, units):
+    import replaycore as rc
+    from replaycore.dqn.agent import DQNAgent
+
+    learner_errors, priority_errors = [], []
+    update = DQNAgent.update
+
+    def record_update(agent, batch):
+        result = update(agent, batch)
+        learner_errors.append(np.asarray(result.td_error, np.float64).copy())
+        return result
+
+    update_priorities = rc.PrioritizedReplay.update_priorities
+
+    def record_priorities(buffer, index, td_error):
+        priority_errors.append(np.asarray(td_error, np.float64).copy())
+        return update_priorities(buffer, index, td_error)
+
+    monkeypatch.setattr(DQNAgent, "update", record_update)
+    monkeypatch.setattr(rc.PrioritizedReplay, "update_priorities", record_priorities)
+    config = TINY.replace(
+        total_steps=600,
+        eval_every=600,
+        eval_episodes=1,
+        reward_scale=0.25,
+        priority_error_units=units,
+        priority_error_max=2.0,
+    )
+    train(chain_factory(), "per", config, out_dir=tmp_path, seed=0)
+    assert len(learner_errors) == len(priority_errors) > 100
+    divisor = 0.25 if units == "env" else 1.0
+    for learner, given in zip(learner_errors, priority_errors):
+        np.testing.assert_allclose(given, np.clip(learner / divisor, -2.0, 2.0), rtol=1e-6)
+    assert np.mean([np.abs(e).max() > 1e-2 for e in learner_errors]) > 0.5  # the divisor matters
+
+
 @pytest.mark.parametrize("normalization", ["memory", "batch"])
 def test_weight_normalization_divides_by_the_batch_or_the_memory_maximum(tmp_path, monkeypatch, normalization):
     from replaycore.dqn.agent import DQNAgent
@@ -214,7 +251,7 @@ SHORT = dict(
 def test_short_run_on_minigrid(tmp_path, buffer):
     from replaycore.experiments.protocols import config_for
 
-    config = config_for("cpu", "simple-crossing").replace(**SHORT, checkpoint_every=1000)
+    config = config_for("cpu", "simple-crossing", "uer").replace(**SHORT, checkpoint_every=1000)
     result = train("simple-crossing", buffer, config, out_dir=tmp_path, seed=0)
     rows = read_csv(tmp_path / "metrics.csv")
     assert result.finished and [int(r["step"]) for r in rows] == [1000, 2000]
@@ -226,7 +263,7 @@ def test_short_run_on_minigrid(tmp_path, buffer):
 def test_short_run_on_minatar(tmp_path, buffer):
     from replaycore.experiments.protocols import config_for
 
-    config = config_for("cpu", "breakout").replace(**SHORT)
+    config = config_for("cpu", "breakout", "uer").replace(**SHORT)
     result = train("breakout", buffer, config, out_dir=tmp_path, seed=0)
     assert result.finished and result.final_eval_return >= 0.0
     assert json.loads((tmp_path / "speed.json").read_text())["network"] == "minatar"
@@ -235,7 +272,7 @@ def test_short_run_on_minatar(tmp_path, buffer):
 def test_short_run_on_minigrid_images_with_the_nature_cnn(tmp_path):
     from replaycore.experiments.protocols import config_for
 
-    config = config_for("paper", "lava-easy").replace(
+    config = config_for("paper", "lava-easy", "uer").replace(
         total_steps=300, buffer_size=300, learning_starts=100, eval_every=300, eval_episodes=1, checkpoint_every=None
     )
     result = train("lava-easy", "ter", config, out_dir=tmp_path, seed=0)

@@ -66,7 +66,7 @@ def test_sweep_of_two_runs_then_resume_skip_and_plot(tmp_path, capsys):
         *TINY,
     ]
     # Interrupt the usr run after step 300 (checkpoint at 200), as a killed job would leave it.
-    config = config_for("cpu", "umaze").with_overrides([a for a in TINY[5::2]]).replace(total_steps=400)
+    config = config_for("cpu", "umaze", "uer").with_overrides([a for a in TINY[5::2]]).replace(total_steps=400)
     run_usr = out / "umaze" / "usr" / "seed_0"
     train("umaze", "usr", config, out_dir=run_usr, seed=0, stop_at_step=300, extra_config={"protocol": "cpu"})
     assert main([*args, "--dry-run"]) == 0

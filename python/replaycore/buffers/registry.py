@@ -14,6 +14,7 @@ from typing import Any
 from replaycore.buffers.base import ReplayBuffer
 from replaycore.buffers.prioritized import PrioritizedReplay
 from replaycore.buffers.prioritized_state import PrioritizedStateReplay
+from replaycore.buffers.priorities import PriorityMembers
 from replaycore.buffers.topological import TopologicalReplay
 from replaycore.buffers.uniform import UniformReplay
 from replaycore.buffers.uniform_state import UniformStateReplay
@@ -45,3 +46,9 @@ def make_buffer(name: str, **kwargs: Any) -> ReplayBuffer:
     except KeyError:
         raise ValueError(f"unknown buffer {name!r}; expected one of {', '.join(BUFFERS)}") from None
     return cls(**kwargs)
+
+
+def keeps_priorities(name: str) -> bool:
+    """Whether the buffer called ``name`` takes PER's options (``alpha``, ``beta``, ``eps``,
+    ``weight_normalization``): PER, PSR, and TER for its mixed part."""
+    return issubclass(BUFFERS[name.lower()], PriorityMembers)

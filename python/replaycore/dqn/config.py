@@ -16,9 +16,15 @@ from replaycore.observation_modes import check_observation
 OPTIMIZERS = ("adam", "rmsprop")
 NETWORKS = ("auto", "nature", "minatar", "mlp")
 # What a prioritized buffer's importance weights are divided by: "memory", the largest weight
-# any live transition could get (the buffer's own weights, as in Schaul et al. 2016);
-# "batch", the largest weight in the sampled batch (pfrl's default, which the TER code uses).
+# any live transition could get (as in Schaul et al. 2016); "batch", the largest weight among
+# the batch's prioritized rows (pfrl's default, which the TER code uses). The buffer applies it
+# (its ``weight_normalization`` option), so TER normalises its PER rows over themselves.
 WEIGHT_NORMALIZATIONS = ("memory", "batch")
+# The units of the TD errors that priorities are computed from: "scaled", the learner's
+# (rewards times reward_scale); "env", the environment's own (the TD error divided by
+# reward_scale), so that priority_error_max and the buffer's eps are in reward units, as in the
+# TER code, which scales no rewards.
+PRIORITY_ERROR_UNITS = ("scaled", "env")
 
 
 @dataclass(frozen=True)
@@ -46,9 +52,11 @@ class TrainConfig:
     eps_decay_steps: int = 50_000  # linear from eps_start to eps_end over these steps
     beta_start: float = 0.4  # PER / TER importance exponent, annealed linearly ...
     beta_end: float = 1.0  # ... to this value at total_steps
-    # Prioritized buffers only. Priorities are computed from min(|td_error|, this); None: no
-    # clipping. pfrl's PrioritizedReplayBuffer, which the TER code uses, clips at 1.
+    # Prioritized buffers only (PER, PSR, TER's mixed part). Priorities are computed from
+    # min(|td_error|, this), the TD error in priority_error_units; None: no clipping. pfrl's
+    # PrioritizedReplayBuffer, which the TER code uses, clips at 1.
     priority_error_max: float | None = None
+    priority_error_units: str = "scaled"  # one of PRIORITY_ERROR_UNITS
     weight_normalization: str = "memory"  # one of WEIGHT_NORMALIZATIONS
     # Constructor options per buffer name, e.g. {"ter": {"mix_ratio": 0.5}}; other buffers get none.
     buffer_options: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -114,6 +122,10 @@ class TrainConfig:
             raise ValueError(f"optimizer: expected one of {OPTIMIZERS}, got {self.optimizer!r}")
         if self.priority_error_max is not None and not float(self.priority_error_max) > 0.0:
             raise ValueError(f"priority_error_max: expected a positive number or None, got {self.priority_error_max!r}")
+        if self.priority_error_units not in PRIORITY_ERROR_UNITS:
+            raise ValueError(
+                f"priority_error_units: expected one of {PRIORITY_ERROR_UNITS}, got {self.priority_error_units!r}"
+            )
         if self.weight_normalization not in WEIGHT_NORMALIZATIONS:
             raise ValueError(
                 f"weight_normalization: expected one of {WEIGHT_NORMALIZATIONS}, got {self.weight_normalization!r}"

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from replaycore import make_buffer
+from replaycore.buffers.registry import keeps_priorities
 from replaycore.batch import Batch
 from replaycore.buffers.base import ReplayBuffer
 from replaycore.dqn import checkpoint
@@ -200,6 +201,8 @@ class _TrainingLoop:
     # -- setup ----------------------------------------------------------------------------
     def _new_buffer(self, seed: int) -> ReplayBuffer:
         options = dict(self.config.buffer_options.get(self.buffer_name, {}))
+        if keeps_priorities(self.buffer_name):
+            options.setdefault("weight_normalization", self.config.weight_normalization)
         return make_buffer(
             self.buffer_name,
             capacity=self.config.buffer_size,
@@ -356,6 +359,8 @@ class _TrainingLoop:
         batch: Batch = self.timer.buffer_call(self._sample)
         result: UpdateResult = self.agent.update(batch)
         td_error = result.td_error
+        if self.config.priority_error_units == "env":
+            td_error = td_error / self.config.reward_scale
         if self.config.priority_error_max is not None:
             td_error = np.clip(td_error, -self.config.priority_error_max, self.config.priority_error_max)
         self.timer.buffer_call(self.buffer.update_priorities, batch.index, td_error)
@@ -367,10 +372,6 @@ class _TrainingLoop:
         if self.buffer.has_priorities:  # PER, PSR and TER mixed with PER anneal their weights' exponent
             self.buffer.beta = self.beta(self.step)  # type: ignore[attr-defined]
         batch: Batch = self.buffer.sample(self.config.batch_size)
-        if self.config.weight_normalization == "batch":
-            # The buffer's weights are (N P(i))^-beta over one buffer-wide constant, so dividing by
-            # the batch's largest gives (N P(i))^-beta / max over the batch. All-1 weights stay 1.
-            batch = batch._replace(weight=batch.weight / batch.weight.max())
         return batch
 
     def _evaluation_due(self) -> bool:

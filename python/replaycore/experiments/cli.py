@@ -230,7 +230,7 @@ def run_train(args: argparse.Namespace) -> int:
         return 2
     torch.set_num_threads(args.threads)
     try:
-        config = config_for(args.protocol, args.env).with_overrides(args.overrides)
+        config = config_for(args.protocol, args.env, args.buffer).with_overrides(args.overrides)
         if args.steps is not None:
             config = config.replace(total_steps=args.steps)
     except (ValueError, TypeError) as error:
@@ -292,7 +292,8 @@ def run_sweep(args: argparse.Namespace) -> int:
         return 2
     try:
         for env in args.envs:  # unknown env / family without this protocol: fail before any run
-            config_for(args.protocol, env).with_overrides(args.overrides)
+            for buffer in args.buffers:
+                config_for(args.protocol, env, buffer).with_overrides(args.overrides)
     except (ValueError, TypeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -8,7 +8,9 @@ to it; docs/experiments.md lists every difference between the protocols, with so
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
+from replaycore.buffers.registry import keeps_priorities
 from replaycore.dqn.config import TrainConfig
 from replaycore.dqn.environment import env_family
 
@@ -16,6 +18,45 @@ from replaycore.dqn.environment import env_family
 # batch from PER (mix_with="prioritized", the default) and one predecessor per expanded node
 # (max_predecessors=1, the default); the thesis reports mix ratios of 0.1-0.2 as best.
 _TER_OPTIONS = {"ter": {"mix_ratio": 0.5}}
+
+# -- PER's settings ---------------------------------------------------------------------------
+# Two ways to run PER, applied to every buffer that keeps priorities (PER, PSR, and TER's mixed
+# part); each row is the buffer's eps and the TrainConfig fields that configure its priorities.
+# - "ter-code": pfrl's PrioritizedReplayBuffer as the TER code (Hong et al. 2021; the thesis ran
+#   it) configures it: eps 0.01 and |TD error| clipped at 1, both in the environment's reward
+#   units (the TER code scales no rewards: its --reward-scale-factor defaults to 1.0), and
+#   weights divided by the batch's largest (pfrl's normalize_by_max=True, which it reads as
+#   "batch"); TER's mixed rows are normalised over themselves (bias_correction='none').
+# - "schaul": Schaul et al. (2016) as OpenAI baselines implements it: eps 1e-6, no clipping,
+#   weights divided by the largest weight any live transition could get. With it a few
+#   transitions of near-zero error carry weight 1 and the rest of a batch almost nothing: the
+#   weighted loss is hundreds to thousands of times below UER's (docs/reproduction.md).
+PRIORITY_SETTINGS: dict[str, dict[str, Any]] = {
+    "ter-code": {
+        "eps": 0.01,
+        "priority_error_max": 1.0,
+        "priority_error_units": "env",
+        "weight_normalization": "batch",
+    },
+    "schaul": {
+        "eps": 1e-6,
+        "priority_error_max": None,
+        "priority_error_units": "scaled",
+        "weight_normalization": "memory",
+    },
+}
+
+
+def with_priority_settings(config: TrainConfig, buffer: str, settings: str) -> TrainConfig:
+    """``config`` with the ``PRIORITY_SETTINGS`` row ``settings`` for ``buffer``; a buffer
+    without priorities gets ``config`` unchanged."""
+    if not keeps_priorities(buffer):
+        return config
+    row = dict(PRIORITY_SETTINGS[settings])
+    buffer_options = {**config.buffer_options}
+    buffer_options[buffer] = {**buffer_options.get(buffer, {}), "eps": row.pop("eps")}
+    return config.replace(buffer_options=buffer_options, **row)
+
 
 # -- MiniGrid ---------------------------------------------------------------------------------
 # The TER code's DQN settings (Hong et al. 2021, its MiniGrid gin configs; docs/reproduction.md
@@ -133,15 +174,17 @@ class Protocol:
     name: str
     summary: str
     configs: dict[str, TrainConfig]  # family -> config
+    priorities: str = "ter-code"  # the PRIORITY_SETTINGS row of the buffers that keep priorities
 
-    def config_for(self, env: str) -> TrainConfig:
+    def config_for(self, env: str, buffer: str) -> TrainConfig:
         family = env_family(env)
         try:
-            return self.configs[family]
+            config = self.configs[family]
         except KeyError:
             raise ValueError(
                 f"protocol {self.name!r} has no {family} setting (for env {env!r}); it covers {', '.join(self.configs)}"
             ) from None
+        return with_priority_settings(config, buffer, self.priorities)
 
 
 PROTOCOLS: dict[str, Protocol] = {
@@ -160,6 +203,12 @@ PROTOCOLS: dict[str, Protocol] = {
             "cpu, on one fixed MiniGrid layout per run (not the thesis's setting)",
             {"minigrid": MINIGRID_CPU_FIXED},
         ),
+        Protocol(
+            "cpu-schaul",
+            "cpu, with PER (and TER's mixed part, PSR) as Schaul et al. configure it, not as the TER code does",
+            {"minigrid": MINIGRID_CPU, "minatar": MINATAR_CPU},
+            priorities="schaul",
+        ),
     )
 }
 
@@ -171,6 +220,6 @@ def get_protocol(name: str) -> Protocol:
         raise ValueError(f"unknown protocol {name!r}; expected one of {', '.join(PROTOCOLS)}") from None
 
 
-def config_for(protocol: str, env: str) -> TrainConfig:
-    """The TrainConfig of ``protocol`` for the family of ``env``."""
-    return get_protocol(protocol).config_for(env)
+def config_for(protocol: str, env: str, buffer: str) -> TrainConfig:
+    """The TrainConfig of ``protocol`` for the family of ``env`` and for ``buffer``."""
+    return get_protocol(protocol).config_for(env, buffer)

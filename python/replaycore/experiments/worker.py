@@ -25,7 +25,7 @@ def run_spec(spec: RunSpec, progress: bool = False) -> dict[str, Any]:
         from replaycore.experiments.protocols import config_for
 
         torch.set_num_threads(spec.threads)
-        config = config_for(spec.protocol, spec.env).with_overrides(list(spec.overrides))
+        config = config_for(spec.protocol, spec.env, spec.buffer).with_overrides(list(spec.overrides))
         if spec.steps is not None:
             config = config.replace(total_steps=spec.steps)
         run = train(
