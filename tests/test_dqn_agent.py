@@ -194,3 +194,15 @@ def test_torch_batches_from_the_buffer_give_the_same_loss():
     loss, td = agent.loss(batch)
     torch_loss, torch_td = agent.loss(batch_to_torch(batch, "cpu"))
     assert torch_loss.item() == loss.item() and torch.equal(td, torch_td)
+
+
+def test_a_runs_description_holds_only_its_own_buffers_options():
+    from replaycore.dqn.config import complete_run_info
+
+    def info(buffer, options):
+        return {"buffer": buffer, "config": TrainConfig(buffer_options=options).to_dict()}
+
+    both = {"ter": {"mix_ratio": 0.5}, "per": {"eps": 0.01}}
+    assert complete_run_info(info("per", both)) == complete_run_info(info("per", {"per": {"eps": 0.01}}))
+    assert complete_run_info(info("uer", both)) == complete_run_info(info("uer", {}))
+    assert complete_run_info(info("per", both)) != complete_run_info(info("per", {"per": {"eps": 0.02}}))

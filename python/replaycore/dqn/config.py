@@ -166,12 +166,18 @@ class TrainConfig:
 
 
 def complete_run_info(info: dict[str, Any]) -> dict[str, Any]:
-    """A run's config.json with the ``config`` fields it predates filled in with their defaults.
+    """A run's config.json as it describes that run: the ``config`` fields it predates filled in
+    with their defaults, and ``buffer_options`` cut to the run's own buffer.
 
     A field added to TrainConfig after a run was written (``n_step``, say) took its default in
     that run, so the run compares equal to, resumes like, and is averaged with a run that
-    states the default.
+    states the default. Other buffers' options played no part in the run.
     """
     if not isinstance(info.get("config"), dict):
         return info
-    return {**info, "config": {**TrainConfig().to_dict(), **info["config"]}}
+    config = {**TrainConfig().to_dict(), **info["config"]}
+    options = config.get("buffer_options")
+    if isinstance(options, dict) and isinstance(info.get("buffer"), str):
+        own = options.get(info["buffer"])
+        config["buffer_options"] = {info["buffer"]: own} if own else {}
+    return {**info, "config": config}
