@@ -105,6 +105,45 @@ def test_the_library_warns_too_when_a_run_cannot_learn(tmp_path, one_thread):
     assert result.updates == 0
 
 
+# -- nothing written to --out until the inputs are known good ---------------------------------
+
+
+@pytest.mark.parametrize("command", ["train", "sweep"])
+def test_a_device_that_does_not_exist_fails_in_one_line_before_any_output(tmp_path, capsys, command):
+    torch = pytest.importorskip("torch")
+    out = tmp_path / "out"
+    runs = ["--env", "umaze", "--buffer", "uer"] if command == "train" else ["--envs", "umaze", "--seeds", "1"]
+    devices = ["gpu"] + ([] if torch.cuda.is_available() else ["cuda"])
+    for device in devices:
+        assert main([command, *runs, "--out", str(out), "--device", device]) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        expected = (
+            "error: --device cuda: no CUDA device is available"
+            if device == "cuda"
+            else "error: --device gpu: expected 'cpu', 'cuda', 'cuda:N' or another torch device such as 'mps'"
+        )
+        assert lines == [expected]
+        assert not out.exists()
+
+
+def test_another_run_in_out_is_refused_in_one_line_that_names_fresh(tmp_path, capsys, one_thread):
+    out = tmp_path / "run"
+    arguments = ["train", "--env", "umaze", "--buffer", "uer", "--steps", "300", "--no-progress", "--out", str(out)]
+    assert main(arguments) == 0
+    (out / "done.json").unlink()  # as an interrupted run leaves its folder
+    config = (out / "config.json").read_text()
+    capsys.readouterr()
+    assert main([*arguments, "--seed", "1"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines == [
+        f"error: {out / 'config.json'} describes another run; --fresh replaces it with this one, "
+        "or give a new --out directory"
+    ]
+    assert (out / "config.json").read_text() == config  # the refused run changed nothing
+    assert main([*arguments, "--seed", "1", "--fresh"]) == 0
+    assert json.loads((out / "config.json").read_text())["seed"] == 1
+
+
 # -- missing extras --------------------------------------------------------------------------
 
 

@@ -7,6 +7,7 @@ import pytest
 
 import replaycore as rc
 from replaycore._extension import _core
+from replaycore.buffers.registry import options_of
 from replaycore.experiments.summary import BUFFER_ORDER
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -61,3 +62,27 @@ def test_track_states_false_is_refused_by_the_state_samplers_in_python_words(nam
             cls(capacity=4, obs_shape=(2,), track_states=False)
     else:
         assert len(cls(capacity=4, obs_shape=(2,), track_states=False)) == 0
+
+
+def test_an_option_the_buffer_does_not_take_names_the_buffers_that_take_it():
+    with pytest.raises(TypeError) as raised:
+        rc.make_buffer("uer", capacity=4, obs_shape=(2,), alpha=0.5)
+    assert str(raised.value) == "alpha: uer (UniformReplay) takes no option 'alpha'; alpha is an option of per, ter, psr"
+    with pytest.raises(TypeError, match=r"^mix_ratio: usr \(UniformStateReplay\) .* mix_ratio is an option of ter$"):
+        rc.make_buffer("usr", capacity=4, obs_shape=(2,), mix_ratio=0.5)
+    with pytest.raises(TypeError, match=r"^alpah: per \(PrioritizedReplay\) takes no option 'alpah'; expected some of "):
+        rc.make_buffer("per", capacity=4, obs_shape=(2,), alpah=0.5)
+    # every option a buffer takes is accepted
+    for cls in rc.BUFFERS.values():
+        assert {"capacity", "obs_shape", "seed", "n_step"} <= options_of(cls)
+    assert len(rc.make_buffer("per", capacity=4, obs_shape=(2,), alpha=0.5)) == 0
+
+
+def test_the_sb3_buffers_name_the_buffers_that_take_an_option():
+    sb3 = pytest.importorskip("replaycore.sb3")
+    import gymnasium as gym
+    import numpy as np
+
+    space = gym.spaces.Box(0, 1, (2,), np.float32)
+    with pytest.raises(TypeError, match=r"^alpha: usr \(UniformStateReplay\) .* alpha is an option of per, ter, psr$"):
+        sb3.UniformStateReplayBuffer(16, space, gym.spaces.Discrete(2), alpha=0.5)

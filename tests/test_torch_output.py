@@ -93,3 +93,21 @@ def test_cuda_tensors_hold_the_batch(pin_memory):
         tensor = getattr(tensors, field)
         assert tensor.is_cuda
         np.testing.assert_array_equal(tensor.cpu().numpy(), getattr(batch, field))
+
+
+@pytest.mark.parametrize("device", ["gpu", "cuda", "cuda:7"])
+def test_a_device_that_does_not_exist_is_one_line_naming_device_and_draws_nothing(device):
+    if device != "gpu" and torch.cuda.device_count() > 7:
+        pytest.skip("this machine has the device")
+    buffer, twin = filled_buffer(), filled_buffer()
+    with pytest.raises(ValueError) as raised:
+        buffer.sample(2, device=device)
+    message = str(raised.value)
+    assert message.startswith(f"device={device!r}: ") and "\n" not in message
+    if device == "gpu":
+        assert "expected 'cpu', 'cuda', 'cuda:N'" in message
+    elif not torch.cuda.is_available():
+        assert message == f"device={device!r}: no CUDA device is available"
+    else:
+        assert "expected a CUDA device index below" in message
+    np.testing.assert_array_equal(buffer.sample(8).index, twin.sample(8).index)  # the RNG did not move

@@ -57,16 +57,33 @@ def _import_torch() -> Any:
     return require("torch", "replaycore's torch output")
 
 
-def resolve_device(device: Any = None) -> torch.device:
-    """``device`` as a ``torch.device``: ``None`` means the CPU; strings like ``"cuda:0"`` are parsed."""
+def resolve_device(device: Any = None, *, label: str | None = None) -> torch.device:
+    """``device`` as a ``torch.device``: ``None`` means the CPU; strings like ``"cuda:0"`` are parsed.
+
+    A string that names no device type, and a CUDA device that this machine does not have,
+    raise ValueError in one line that starts with ``label`` (default ``device=<device>``; the
+    command line passes ``--device <device>``).
+    """
     torch = _import_torch()
     if device is None:
         return torch.device("cpu")
+    label = label or f"device={device!r}"
     if isinstance(device, torch.device):
-        return device
-    if isinstance(device, str):
-        return torch.device(device)
-    raise TypeError(f"device: expected a torch.device, a string such as 'cuda' or None, got {type(device).__name__}")
+        target = device
+    elif isinstance(device, str):
+        try:
+            target = torch.device(device)
+        except RuntimeError:  # torch lists every device type it knows, over several lines
+            raise ValueError(f"{label}: expected 'cpu', 'cuda', 'cuda:N' or another torch device such as 'mps'") from None
+    else:
+        raise TypeError(f"device: expected a torch.device, a string such as 'cuda' or None, got {type(device).__name__}")
+    if target.type == "cuda":
+        available = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if available == 0:
+            raise ValueError(f"{label}: no CUDA device is available")
+        if target.index is not None and target.index >= available:
+            raise ValueError(f"{label}: expected a CUDA device index below {available}, got {target.index}")
+    return target
 
 
 def to_tensor(array: np.ndarray, device: Any = None, *, pin_memory: bool | None = None) -> torch.Tensor:
@@ -77,8 +94,11 @@ def to_tensor(array: np.ndarray, device: Any = None, *, pin_memory: bool | None 
     The array must not be changed while a non-blocking transfer may still be reading it; with
     pinning the transfer reads the pinned copy, never ``array`` itself.
     """
-    torch = _import_torch()
-    target = resolve_device(device)
+    return _to_tensor(_import_torch(), array, resolve_device(device), pin_memory)
+
+
+def _to_tensor(torch: Any, array: np.ndarray, target: torch.device, pin_memory: bool | None) -> torch.Tensor:
+    """:func:`to_tensor` on a device already resolved (and checked) once for a whole batch."""
     if not array.flags.writeable:
         # torch.from_numpy cannot share read-only memory without warning; copy it once.
         array = array.copy()
@@ -94,16 +114,16 @@ def batch_to_torch(batch: Batch, device: Any = None, *, pin_memory: bool | None 
     """Every array of ``batch`` but ``index`` as a tensor on ``device`` (default: the CPU)."""
     if not isinstance(batch, Batch):
         raise TypeError(f"batch: expected a replaycore.Batch, got {type(batch).__name__}")
-    target = resolve_device(device)
+    torch, target = _import_torch(), resolve_device(device)
     return TorchBatch(
-        obs=to_tensor(batch.obs, target, pin_memory=pin_memory),
-        action=to_tensor(batch.action, target, pin_memory=pin_memory),
-        reward=to_tensor(batch.reward, target, pin_memory=pin_memory),
-        next_obs=to_tensor(batch.next_obs, target, pin_memory=pin_memory),
-        terminated=to_tensor(batch.terminated, target, pin_memory=pin_memory),
-        weight=to_tensor(batch.weight, target, pin_memory=pin_memory),
+        obs=_to_tensor(torch, batch.obs, target, pin_memory),
+        action=_to_tensor(torch, batch.action, target, pin_memory),
+        reward=_to_tensor(torch, batch.reward, target, pin_memory),
+        next_obs=_to_tensor(torch, batch.next_obs, target, pin_memory),
+        terminated=_to_tensor(torch, batch.terminated, target, pin_memory),
+        weight=_to_tensor(torch, batch.weight, target, pin_memory),
         index=batch.index,
-        discount=None if batch.discount is None else to_tensor(batch.discount, target, pin_memory=pin_memory),
+        discount=None if batch.discount is None else _to_tensor(torch, batch.discount, target, pin_memory),
     )
 
 

@@ -14,7 +14,7 @@ from replaycore._extension import _core
 from replaycore.batch import Batch, Transitions
 from replaycore.buffers.options import DEFAULTS, STORAGE_DEFAULTS
 from replaycore.encoders import RandomProjection, StateEncoder
-from replaycore.torch_output import TorchBatch, batch_to_torch  # imports torch only when used
+from replaycore.torch_output import TorchBatch, batch_to_torch, resolve_device  # import torch only when used
 
 # The core builds sample()'s Batch itself: no Python-level constructor call per sample.
 _core._register_batch_type(Batch)
@@ -177,10 +177,12 @@ class ReplayBuffer:
 
         With ``device`` (``"cpu"``, ``"cuda"``, a ``torch.device``) the fields come back as
         torch tensors on it (:func:`replaycore.torch_output.batch_to_torch`: no copy on the CPU,
-        pinned memory and a non-blocking transfer for CUDA); ``index`` stays numpy.
+        pinned memory and a non-blocking transfer for CUDA); ``index`` stays numpy. A device
+        that does not exist raises ValueError before anything is drawn.
         """
+        target = None if device is None else resolve_device(device)  # checked before the RNG moves
         batch = cast(Batch, self._core.sample(batch_size))  # a Batch, built by the core (registered above)
-        return batch if device is None else batch_to_torch(batch, device)
+        return batch if target is None else batch_to_torch(batch, target)
 
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
         """Sets ``p_i = |td_error_i| + eps`` for the sampled ``index`` (PER and TER's mixed part).

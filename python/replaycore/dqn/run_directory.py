@@ -38,6 +38,10 @@ METRIC_COLUMNS = (
 EPISODE_COLUMNS = ("step", "episode", "return", "length")
 
 
+class RunMismatch(ValueError):
+    """The run directory holds the config.json of another run (``--fresh`` replaces it)."""
+
+
 @dataclass(frozen=True)
 class RunResult:
     out_dir: Path
@@ -50,9 +54,11 @@ class RunResult:
 
 
 class RunDirectory:
+    """Creates nothing until :meth:`check_or_write_config`, the first write of every run, so a
+    run refused before it (bad inputs, another run's config.json) leaves no folder behind."""
+
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.path.mkdir(parents=True, exist_ok=True)
 
     # -- before the run ---------------------------------------------------------------------
     def is_done(self) -> bool:
@@ -80,8 +86,11 @@ class RunDirectory:
         text = json.dumps(run_info, indent=2, sort_keys=True)
         if path.exists():
             if complete_run_info(json.loads(path.read_text())) != complete_run_info(json.loads(text)):
-                raise ValueError(f"{path} describes another run; use a new --out directory or delete it")
+                raise RunMismatch(
+                    f"{path} describes another run; --fresh replaces it with this one, or give a new --out directory"
+                )
             return
+        self.path.mkdir(parents=True, exist_ok=True)
         path.write_text(text + "\n")
 
     def has_checkpoint(self) -> bool:

@@ -57,7 +57,8 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
         type=positive_int,
         default=None,
         help=f"total environment steps (default: the protocol's: {_protocol_values('total_steps')}); "
-        f"no gradient update happens before learning_starts ({starts})",
+        f"no gradient update happens before learning_starts ({starts}); the curve has a point every "
+        f"eval_every steps ({_protocol_values('eval_every', ('cpu',))}; e.g. --set eval_every=2000 for a short run)",
     )
     parser.add_argument(
         "--set",
@@ -102,7 +103,7 @@ def register(subparsers) -> None:
         "--buffers",
         type=csv_list,
         default=list(BUFFER_NAMES),
-        help="comma-separated buffers (default: uer,per,ter,usr,usar)",
+        help=f"comma-separated buffers (default: {','.join(BUFFER_NAMES)})",
     )
     sweep.add_argument(
         "--seeds", type=_seeds, default=[0, 1, 2], help="a count (3: seeds 0,1,2) or a list (default: 3)"
@@ -209,6 +210,20 @@ def run_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _device_message(device: str) -> str | None:
+    """One line when ``--device`` names no device type or a device this machine lacks, else None.
+    ``auto`` is always good (the trainer picks CUDA when there is one)."""
+    if device == "auto":
+        return None
+    from replaycore.torch_output import resolve_device
+
+    try:
+        resolve_device(device, label=f"--device {device}")
+    except ValueError as error:
+        return str(error)
+    return None
+
+
 def _check_buffers(names: list[str]) -> None:
     unknown = [n for n in names if n not in BUFFER_NAMES]
     if unknown:
@@ -221,12 +236,18 @@ def run_train(args: argparse.Namespace) -> int:
 
     import torch
 
+    from replaycore.dqn.run_directory import RunMismatch
     from replaycore.dqn.trainer import train
     from replaycore.experiments.protocols import config_for
 
+    # Every input is checked before anything is written to --out (or --fresh deletes anything).
     message = unknown_env_message([args.env])
     if message:
         print(f"error: --env: {message}", file=sys.stderr)
+        return 2
+    message = _device_message(args.device)
+    if message:
+        print(f"error: {message}", file=sys.stderr)
         return 2
     torch.set_num_threads(args.threads)
     try:
@@ -243,18 +264,22 @@ def run_train(args: argparse.Namespace) -> int:
     already_done = (args.out / "done.json").exists()
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
-        result = train(
-            args.env,
-            args.buffer,
-            config,
-            out_dir=args.out,
-            seed=args.seed,
-            device=args.device,
-            progress=not args.no_progress,
-            tensorboard=args.tensorboard,
-            resume=not args.fresh,
-            extra_config={"protocol": args.protocol},
-        )
+        try:
+            result = train(
+                args.env,
+                args.buffer,
+                config,
+                out_dir=args.out,
+                seed=args.seed,
+                device=args.device,
+                progress=not args.no_progress,
+                tensorboard=args.tensorboard,
+                resume=not args.fresh,
+                extra_config={"protocol": args.protocol},
+            )
+        except RunMismatch as error:  # raised before the run writes anything
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     if already_done:
         print(
             f"train: {result.out_dir} is already done ({result.steps} steps, done.json); nothing ran. "
@@ -289,6 +314,10 @@ def run_sweep(args: argparse.Namespace) -> int:
     message = unknown_env_message(args.envs)
     if message:
         print(f"error: --envs: {message}", file=sys.stderr)
+        return 2
+    message = _device_message(args.device)
+    if message:
+        print(f"error: {message}", file=sys.stderr)
         return 2
     try:
         for env in args.envs:  # unknown env / family without this protocol: fail before any run

@@ -12,6 +12,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from replaycore import _validation as check
 from replaycore.buffers.base import ReplayBuffer as CoreReplayBuffer
+from replaycore.buffers.registry import check_options
 from replaycore.encoders import StateEncoder
 from replaycore.sb3.infos import truncation_flags
 from replaycore.sb3.samples import WeightedReplayBufferSamples
@@ -88,6 +89,7 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
                 f"{', '.join(derived)}: set from buffer_size, observation_space, action_space and n_envs; "
                 "do not pass them as options"
             )
+        check_options(self.replaycore_class, options)
         self.stored_obs_shape, self.stored_obs_dtype = observation_layout(observation_space)
         self.stored_action_shape, self.stored_action_dtype = action_layout(action_space)
         # BaseBuffer.__init__, not ReplayBuffer.__init__: the latter allocates SB3's arrays.
