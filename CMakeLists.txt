@@ -75,6 +75,33 @@ target_compile_options(_core PRIVATE
 
 install(TARGETS _core LIBRARY DESTINATION replaycore)
 
+# The commit the extension is built from, for replaycore.provenance (runs record it).
+set(REPLAYCORE_GIT_COMMIT "")
+set(REPLAYCORE_GIT_CLEAN "None")
+find_package(Git QUIET)
+if(GIT_FOUND AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/.git")
+  execute_process(
+    COMMAND "${GIT_EXECUTABLE}" rev-parse HEAD
+    WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}"
+    OUTPUT_VARIABLE REPLAYCORE_GIT_HEAD OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET
+    RESULT_VARIABLE REPLAYCORE_GIT_HEAD_RESULT)
+  execute_process(
+    COMMAND "${GIT_EXECUTABLE}" status --porcelain --untracked-files=no
+    WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}"
+    OUTPUT_VARIABLE REPLAYCORE_GIT_STATUS OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET
+    RESULT_VARIABLE REPLAYCORE_GIT_STATUS_RESULT)
+  if(REPLAYCORE_GIT_HEAD_RESULT EQUAL 0 AND REPLAYCORE_GIT_STATUS_RESULT EQUAL 0)
+    set(REPLAYCORE_GIT_COMMIT "${REPLAYCORE_GIT_HEAD}")
+    if(REPLAYCORE_GIT_STATUS STREQUAL "")
+      set(REPLAYCORE_GIT_CLEAN "True")
+    else()
+      set(REPLAYCORE_GIT_CLEAN "False")
+    endif()
+  endif()
+endif()
+configure_file(cpp/build_info/_build_info.py.in "${CMAKE_CURRENT_BINARY_DIR}/_build_info.py" @ONLY)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/_build_info.py" DESTINATION replaycore)
+
 # C++ tests of the core (no Python): cmake -DREPLAYCORE_BUILD_TESTS=ON, then ctest.
 option(REPLAYCORE_BUILD_TESTS "Build the C++ core tests" OFF)
 if(REPLAYCORE_BUILD_TESTS)

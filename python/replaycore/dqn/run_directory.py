@@ -6,6 +6,8 @@
 - ``episodes.csv``: one row per training episode;
 - ``replay_counts/``: the buffer's replay counters at each checkpoint and at the end;
 - ``speed.json``: steps per second, the share of loop time in buffer calls, CPU seconds;
+- ``provenance.json``: the code each segment of the run ran (package version, git commit and
+  whether the tree was clean, torch), one entry per start or resume;
 - ``checkpoint/`` while the run is unfinished (:mod:`replaycore.dqn.checkpoint`), ``model.pt``
   and ``done.json`` once finished.
 """
@@ -92,6 +94,17 @@ class RunDirectory:
             return
         self.path.mkdir(parents=True, exist_ok=True)
         path.write_text(text + "\n")
+
+    def record_provenance(self, from_step: int, *, fresh: bool) -> None:
+        """Appends the running code's versions (replaycore.provenance) to provenance.json, one
+        entry per start or resume, so a run resumed under other code says so; a fresh start
+        begins the list anew."""
+        from replaycore.provenance import code_version
+
+        path = self.path / "provenance.json"
+        entries = [] if fresh or not path.exists() else json.loads(path.read_text())
+        entries.append({"from_step": int(from_step), **code_version()})
+        path.write_text(json.dumps(entries, indent=2) + "\n")
 
     def has_checkpoint(self) -> bool:
         return checkpoint.has_checkpoint(self.path)

@@ -115,10 +115,12 @@ def train(
     run_dir.check_or_write_config(run_info)
     loop = _TrainingLoop(factory, buffer, config, run_dir, int(seed), resolve_device(device), tensorboard)
     try:
-        if resume and run_dir.has_checkpoint():
+        resumed = resume and run_dir.has_checkpoint()
+        if resumed:
             loop.restore()
         else:
             loop.start_fresh()
+        run_dir.record_provenance(loop.step, fresh=not resumed)
         loop.warn_if_no_updates()
         return loop.run(progress=progress, stop_at_step=stop_at_step, label=env_name)
     finally:
