@@ -2,7 +2,7 @@
 and the versions of torch, numpy and Python.
 
 The commit comes from the source tree when the package is imported from one (an editable
-install or a checkout: ``git`` is asked about the package's own directory), and otherwise from
+install or a checkout: ``git`` is asked about the package's own, tracked files), and otherwise from
 the build (``replaycore._build_info``, written by CMake when the extension is built from a git
 checkout). A wheel built from an sdist knows no commit: ``git_commit`` is then None.
 """
@@ -32,8 +32,10 @@ def _git(*args: str) -> str | None:
 
 
 def _source_tree_commit() -> tuple[str | None, bool | None]:
-    """(commit, clean) of the git work tree the package is imported from, or (None, None)."""
-    if _git("rev-parse", "--show-toplevel") is None:
+    """(commit, clean) of the git work tree the package is imported from, or (None, None).
+    The package's own files must be tracked there: an installed copy inside some other
+    repository (a virtual environment in a checkout) is not that repository's code."""
+    if _git("ls-files", "--error-unmatch", "__init__.py") is None:
         return None, None
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain", "--untracked-files=no")
