@@ -66,3 +66,58 @@ def test_umaze_state_maps_are_a_grid(umaze, tmp_path):
         assert len(rows) == 2
     finally:
         plots._pyplot().close(fig)
+
+
+def test_umaze_state_maps_share_one_colour_scale(umaze):
+    fig = plots.umaze_maps_figure(umaze)
+    try:
+        images = [image for ax in fig.axes for image in ax.get_images()]
+        assert len(images) == 1 + len(SAMPLERS)
+        assert len({image.get_clim() for image in images}) == 1  # one scale: panels compare
+        assert images[0].get_clim()[0] == 0.0
+        assert max(float(image.get_array().max()) for image in images) == images[0].get_clim()[1]
+        assert len(fig.axes) == 2 * 4 + 1  # the grid of maps and a single colour bar
+    finally:
+        plots._pyplot().close(fig)
+
+
+def test_sorted_frequencies_say_how_many_entries_were_never_replayed(umaze):
+    fig = plots.sorted_frequencies_figure(umaze)
+    try:
+        axes = np.array(fig.axes).reshape(3, len(SAMPLERS))
+        noted = 0
+        for row, kind in enumerate(plots.KINDS):
+            for col, result in enumerate(umaze.results):
+                counts = result.sorted_counts[kind]
+                never = int(np.count_nonzero(counts == 0))
+                texts = [t.get_text() for t in axes[row, col].texts]
+                if never:
+                    assert texts == [f"{never:,} of {counts.size:,}\nnever replayed\n(not on a log axis)"]
+                    noted += 1
+                else:
+                    assert texts == []
+        assert noted > 0  # TER's search leaves transitions unreplayed in 150 batches
+    finally:
+        plots._pyplot().close(fig)
+
+
+def test_propagation_curves_are_told_apart_and_coinciding_ones_are_named(umaze):
+    fig = plots.propagation_figure(umaze)
+    try:
+        assert len(fig.axes) == 2  # the U-maze has a goal: value error and goal rate
+        for ax, field in zip(fig.axes, ("value_error", "goal_rate")):
+            lines = ax.get_lines()
+            assert len(lines) == len(SAMPLERS)
+            assert len({(line.get_marker(), line.get_linestyle()) for line in lines}) == len(SAMPLERS)
+            assert len({line.get_linewidth() for line in lines}) == len(SAMPLERS)  # later ones thinner
+            curves = [np.nan_to_num(getattr(r, field), nan=-1) for r in umaze.results]
+            coincide = all(np.array_equal(curves[0], c) for c in curves)
+            assert [t.get_text() for t in ax.texts] == (["all samplers' curves coincide"] if coincide else [])
+        # Goal rates of several samplers are often equal: each goal curve is shifted by its position.
+        goal_lines = fig.axes[1].get_lines()
+        shifts = [float(np.nanmean(line.get_ydata() - r.goal_rate)) for line, r in zip(goal_lines, umaze.results)]
+        middle = (len(SAMPLERS) - 1) / 2
+        np.testing.assert_allclose(shifts, [plots.GOAL_OFFSET * (i - middle) for i in range(len(SAMPLERS))])
+        assert f"curves {plots.GOAL_OFFSET} apart" in fig.axes[1].get_ylabel()
+    finally:
+        plots._pyplot().close(fig)

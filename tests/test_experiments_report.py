@@ -56,7 +56,7 @@ def test_plot_warns_when_an_env_holds_several_settings(tmp_path, capsys):
     assert "no finished run" in capsys.readouterr().err
 
 
-def test_report_takes_buffers_of_different_settings_and_says_how_they_differ(tmp_path):
+def test_report_takes_buffers_of_different_settings_and_says_how_they_differ(tmp_path, capsys):
     # One buffer's ablation beside another buffer's grid runs: one setting per (env, buffer).
     for buffer, lr in (("uer", 0.1), ("per", 0.2), ("usr", 0.1)):
         for seed in (0, 1):
@@ -67,6 +67,13 @@ def test_report_takes_buffers_of_different_settings_and_says_how_they_differ(tmp
             (run / "metrics.csv").write_text(f"step,eval_return\n10,{seed}.0\n20,{lr * 10 + seed}\n")
             (run / "done.json").write_text("{}")
     assert main(["report", str(tmp_path), "--out", str(tmp_path / "report")]) == 0
+    # Without collect's sampling.csv the sampling figures are skipped, in one line saying why.
+    skipped = [line for line in capsys.readouterr().err.splitlines() if line.startswith("report:")]
+    assert skipped == [
+        f"report: no sampling_<env>.png or sorted_<env>.png for e: they need the sampling.csv that "
+        f"`replaycore collect {tmp_path} --out DIR` writes; report DIR"
+    ]
+    assert not (tmp_path / "report" / "sampling_e.png").exists()
     note = "Settings differ between buffers: e uer, usr (lr=0.1); e per (lr=0.2)."
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert summary.startswith(note)
@@ -163,6 +170,7 @@ def test_report_writes_the_figures_and_tables(sweep, tmp_path, capsys):
     results, out = tmp_path / "results", tmp_path / "report"
     assert main(["collect", str(sweep), "--out", str(results)]) == 0
     assert main(["report", str(results), "--out", str(out)]) == 0
+    assert "report: no sampling" not in capsys.readouterr().err  # collect wrote what they need
     runs = (out / "runs.md").read_text().splitlines()
     # header, rule, 4 runs, a blank line and the CPU time of the runs
     assert len(runs) == 2 + 4 + 2 and runs[2].startswith("| umaze | uer | 0 | 600 |")

@@ -49,7 +49,8 @@ def sorted_frequencies_figure(study: "EnvStudy"):
 
     A log y-axis shared along each row: counts span several orders of magnitude (one
     heavily replayed state beside thousands replayed a few times), and a shared axis keeps
-    the samplers of one kind comparable at a glance. Entries never replayed leave a gap.
+    the samplers of one kind comparable at a glance. A log axis cannot show a count of 0, so
+    entries never replayed leave a gap at the right, and the panel says how many there are.
     """
     plt = _pyplot()
     from matplotlib.ticker import FuncFormatter, MaxNLocator
@@ -69,6 +70,17 @@ def sorted_frequencies_figure(study: "EnvStudy"):
             ax.set_ylim(0.8, top * 1.5)  # below 1 so that a count of 1 shows as a bar
             stats = result.stats[kind]
             ax.set_title(f"{result.sampler}: {KIND_TITLES[kind]}\nH/log n = {stats.normalized_entropy:.3f}", fontsize=8)
+            never = int(np.count_nonzero(counts == 0))
+            if never:
+                ax.text(
+                    0.97,
+                    0.95,
+                    f"{never:,} of {counts.size:,}\nnever replayed\n(not on a log axis)",
+                    transform=ax.transAxes,
+                    ha="right",
+                    va="top",
+                    fontsize=6,
+                )
             ax.tick_params(labelsize=6)
             # Three rank ticks in compact units: six panels side by side leave no room for more.
             ax.xaxis.set_major_locator(MaxNLocator(3, integer=True))
@@ -113,27 +125,52 @@ def write_sorted_counts_csv(study: "EnvStudy", path: Path) -> Path:
     return path
 
 
-def plot_propagation(study: "EnvStudy", path: Path) -> Path:
-    """Goal rate and relative value error against batches; PNG plus CSV."""
+# Marker and line style per sampler, so that curves lying on top of each other stay apart.
+LINE_STYLES = (("o", "-"), ("s", "--"), ("^", "-."), ("D", ":"), ("v", "-"), ("P", "--"), ("X", "-."))
+GOAL_OFFSET = 0.012  # goal-rate units between neighbouring samplers' goal curves
+
+
+def propagation_figure(study: "EnvStudy"):
+    """The figure of :func:`plot_propagation` (open; the caller closes it). Each sampler has
+    its own marker and line style, drawn thinner the later it comes, so coinciding curves stay
+    visible. Goal rates take few values (every sampler may reach 1 at the same evaluation), so
+    each sampler's goal curve is shifted up by :data:`GOAL_OFFSET` times its position, as the
+    axis label says; a panel whose curves all coincide says so."""
     plt = _pyplot()
     has_goal = any(np.isfinite(r.goal_rate).any() for r in study.results)
     panels = 2 if has_goal else 1
     fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 3.4), squeeze=False)
-    for result in study.results:
-        axes[0, 0].plot(result.curve_batches, result.value_error, marker=".", label=result.sampler)
+    count = len(study.results)
+    for i, result in enumerate(study.results):
+        marker, line = LINE_STYLES[i % len(LINE_STYLES)]
+        style = dict(marker=marker, linestyle=line, fillstyle="none", label=result.sampler)
+        style.update(
+            linewidth=1.0 + 1.5 * (count - 1 - i) / max(count - 1, 1), markersize=3 + 3 * (count - 1 - i) / count
+        )
+        axes[0, 0].plot(result.curve_batches, result.value_error, **style)
         if has_goal:
-            axes[0, 1].plot(result.curve_batches, result.goal_rate, marker=".", label=result.sampler)
+            shift = GOAL_OFFSET * (i - (count - 1) / 2)
+            axes[0, 1].plot(result.curve_batches, result.goal_rate + shift, **style)
+    for ax, field in zip(axes[0], ("value_error", "goal_rate")):
+        curves = [np.nan_to_num(getattr(r, field), nan=-1.0) for r in study.results]
+        if count > 1 and all(np.array_equal(curves[0], c) for c in curves[1:]):
+            ax.text(0.5, 0.5, "all samplers' curves coincide", transform=ax.transAxes, ha="center", fontsize=8)
     axes[0, 0].set_xlabel("batches")
     axes[0, 0].set_ylabel("mean |V - V*| / mean |V*|")
     axes[0, 0].set_title(f"{study.env}: value error", fontsize=9)
     axes[0, 0].legend(fontsize=7)
     if has_goal:
         axes[0, 1].set_xlabel("batches")
-        axes[0, 1].set_ylabel("greedy goal rate (solvable starts)")
+        axes[0, 1].set_ylabel(f"greedy goal rate (solvable starts)\ncurves {GOAL_OFFSET} apart", fontsize=8)
         axes[0, 1].set_ylim(-0.05, 1.05)
         axes[0, 1].set_title(f"{study.env}: greedy policy reaches the goal", fontsize=9)
     fig.tight_layout()
-    _save(fig, path)
+    return fig
+
+
+def plot_propagation(study: "EnvStudy", path: Path) -> Path:
+    """Goal rate and relative value error against batches; PNG plus CSV."""
+    _save(propagation_figure(study), path)
     with open(path.with_suffix(".csv"), "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["sampler", "batch", "goal_rate", "value_error"])
@@ -166,7 +203,7 @@ MAP_COLUMNS = 4  # state maps per row
 
 def umaze_maps_figure(study: "EnvStudy"):
     """The figure of :func:`plot_umaze_maps` (open; the caller closes it): a grid of heat maps,
-    :data:`MAP_COLUMNS` per row."""
+    :data:`MAP_COLUMNS` per row, on one colour scale (one colour bar) so that the panels compare."""
     plt = _pyplot()
     grids = umaze_grids(study)
     cols = min(MAP_COLUMNS, len(grids))
@@ -174,15 +211,19 @@ def umaze_maps_figure(study: "EnvStudy"):
     fig, axes = plt.subplots(rows, cols, figsize=(2.6 * cols, 2.3 * rows + 0.4), squeeze=False)
     for ax in axes.flat[len(grids) :]:
         ax.set_axis_off()
-    for ax, (source, grid) in zip(axes.flat, grids.items()):
-        shown = grid / np.nansum(grid)
-        image = ax.imshow(np.ma.masked_invalid(shown), cmap="viridis")
+    shares = {source: grid / max(np.nansum(grid), 1.0) for source, grid in grids.items()}
+    top = max(float(np.nanmax(share)) for share in shares.values()) or 1.0
+    image = None
+    for ax, (source, share) in zip(axes.flat, shares.items()):
+        image = ax.imshow(np.ma.masked_invalid(share), cmap="viridis", vmin=0.0, vmax=top)
         ax.set_title("buffer contents" if source == "buffer" else f"{source} replays", fontsize=8)
         ax.set_xticks([])
         ax.set_yticks([])
-        fig.colorbar(image, ax=ax, fraction=0.046, pad=0.02).ax.tick_params(labelsize=5)
     fig.suptitle("U-maze: state frequencies (walls blank, start top centre, goal inside the U)", fontsize=9)
     fig.tight_layout()
+    bar = fig.colorbar(image, ax=list(axes.flat), fraction=0.03, pad=0.02)
+    bar.set_label("share of the panel's count", fontsize=6)
+    bar.ax.tick_params(labelsize=5)
     return fig
 
 

@@ -207,7 +207,23 @@ def run_report(args: argparse.Namespace) -> int:
         return 2
     print((args.out / "summary.md").read_text())
     print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
+    skipped = _envs_without_sampling_figures(written, args.format)
+    if skipped:
+        print(
+            f"report: no sampling_<env>.{args.format} or sorted_<env>.{args.format} for {', '.join(skipped)}: "
+            f"they need the sampling.csv that `replaycore collect {args.results} --out DIR` writes; report DIR",
+            file=sys.stderr,
+        )
     return 0
+
+
+def _envs_without_sampling_figures(written: list[Path], fmt: str) -> list[str]:
+    """The environments whose curves the report drew but whose sampling figures it could not."""
+
+    def envs(prefix: str) -> set[str]:
+        return {p.name[len(prefix) : -len(fmt) - 1] for p in written if p.name.startswith(prefix)}
+
+    return sorted(envs("curves_") - envs("sampling_"))
 
 
 def _device_message(device: str) -> str | None:
