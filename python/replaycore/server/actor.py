@@ -23,7 +23,7 @@ import numpy as np
 import replaycore as rc
 from replaycore.buffers.base import ReplayBuffer
 from replaycore.server import checkpoints
-from replaycore.server.errors import RateLimiterTimeout, ServerClosed
+from replaycore.server.errors import RateLimiterTimeout, ServerClosed, StaleIncarnation
 from replaycore.server.rate_limiter import RateLimiter
 
 # The make_buffer arguments a writer needs to check rows exactly as the buffer does.
@@ -166,21 +166,28 @@ class ServerActor:
             "incarnation": self._incarnation,
         }
 
-    async def register(self, writer_id: str, num_envs: int) -> int:
-        """Registers (or re-registers after a restart) a writer; returns its last applied seq."""
+    async def register(self, writer_id: str, num_envs: int) -> tuple[int, str]:
+        """Registers (or re-registers after a restart) a writer; returns its last applied seq
+        and this server's incarnation, which the writer's chunks then carry."""
         if self._closed:
             raise ServerClosed("register: the replay server is closed")
         self._writer_envs[writer_id] = num_envs
         self._applied.setdefault(writer_id, 0)
         self._writer_rows.setdefault(writer_id, 0)
-        return self._applied[writer_id]
+        return self._applied[writer_id], self._incarnation
 
-    async def insert(self, writer_id: str, seq: int, chunk: dict[str, np.ndarray], timeout: float | None):
+    async def insert(
+        self, writer_id: str, seq: int, chunk: dict[str, np.ndarray], timeout: float | None, incarnation: str
+    ):
         """Stores one chunk (all rows or none) once it is this writer's turn and the limiter
         allows it; returns ``(seq, durable_seq)``: the writer may drop its copies of chunks up
-        to ``durable_seq``, which the newest checkpoint holds."""
+        to ``durable_seq``, which the newest checkpoint holds. A chunk addressed to an earlier
+        incarnation raises StaleIncarnation: the writer must re-register and resend from the
+        restored checkpoint's sequence number."""
         if self._closed:
             raise ServerClosed("insert: the replay server is closed")
+        if incarnation != self._incarnation:
+            raise StaleIncarnation(f"insert: the server restarted (incarnation {self._incarnation})")
         if writer_id not in self._applied:
             raise ValueError(f"writer_id: {writer_id!r} is not registered with this server")
         rows = int(len(chunk["reward"]))

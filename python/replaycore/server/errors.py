@@ -17,3 +17,8 @@ class ServerClosed(RuntimeError):
 class ServerUnavailable(ConnectionError):
     """The server died and did not come back within ``reconnect_timeout`` (or cannot restart:
     it has no ``checkpoint_dir`` or its ``max_restarts`` are spent)."""
+
+
+class StaleIncarnation(RuntimeError):
+    """Internal: a writer's chunk was addressed to a server that has since restarted; the
+    writer re-registers and resends (users never see this)."""

@@ -40,7 +40,7 @@ import numpy as np
 import replaycore as rc
 from replaycore import _validation as check
 from replaycore.server import connection
-from replaycore.server.errors import ServerClosed
+from replaycore.server.errors import ServerClosed, StaleIncarnation
 
 _FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "truncated")
 
@@ -135,7 +135,7 @@ class Writer:
         self.rows_acknowledged = 0
         self.reconnects = 0
         self._acked_through = 0  # the highest chunk seq acknowledged so far
-        self._call(lambda: connection.get(self._actor.register.remote(self._id, self._num_envs)))
+        _, self._incarnation = self._call(lambda: connection.get(self._actor.register.remote(self._id, self._num_envs)))
 
     # -- adding ---------------------------------------------------------------------------
     def add(
@@ -221,7 +221,9 @@ class Writer:
 
     def _submit(self, seq: int, chunk: dict[str, np.ndarray]) -> None:
         rows = len(chunk["reward"])
-        self._in_flight.append((seq, rows, self._actor.insert.remote(self._id, seq, chunk, self._timeout)))
+        self._in_flight.append(
+            (seq, rows, self._actor.insert.remote(self._id, seq, chunk, self._timeout, self._incarnation))
+        )
 
     def _drain(self, limit: int) -> None:
         """Waits for the oldest chunks until at most ``limit`` are unacknowledged."""
@@ -230,7 +232,7 @@ class Writer:
             try:
                 _, durable = connection.get(ref)
             except Exception as error:  # noqa: BLE001
-                if connection.is_dead(error):
+                if connection.is_dead(error) or isinstance(error, StaleIncarnation):
                     self._reconnect(error)
                     continue
                 self._failed = error
@@ -249,7 +251,9 @@ class Writer:
     def _reconnect(self, error: BaseException) -> None:
         """Waits for the restarted server, then resends every kept chunk it does not hold."""
         connection.wait_for_server(self._actor, self._server.restartable, self._reconnect_timeout, "writer", error)
-        applied = self._call(lambda: connection.get(self._actor.register.remote(self._id, self._num_envs)))
+        applied, self._incarnation = self._call(
+            lambda: connection.get(self._actor.register.remote(self._id, self._num_envs))
+        )
         self.reconnects += 1
         self._in_flight.clear()
         self._forget_through(applied)

@@ -1,0 +1,324 @@
+"""The replay server (replaycore.server) on a local Ray cluster that this module starts.
+
+Writers run in actor processes (tests/_server_streams.py) or in the test's own process; the
+stored rows are read back with ``server.get`` and matched against the streams byte for byte.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+ray = pytest.importorskip("ray")
+scipy_stats = pytest.importorskip("scipy.stats")
+
+import replaycore as rc  # noqa: E402
+import replaycore.server as rs  # noqa: E402
+from _server_streams import OBS_SHAPE, StreamWriter, decode, encode, episode_end, reward_of, step_rows  # noqa: E402
+
+TESTS = os.path.dirname(os.path.abspath(__file__))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def local_cluster():
+    os.environ["PYTHONPATH"] = os.pathsep.join([TESTS, os.environ.get("PYTHONPATH", "")])
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+def stream_writer(server, w, **kwargs):
+    return ray.remote(StreamWriter).options(num_cpus=0).remote(server, w, **kwargs)
+
+
+def stored_rows(server):
+    """Every live row of the server as (writer, env, step) triples plus the raw Transitions."""
+    oldest, total = server.live_range()
+    stored = server.get(np.arange(oldest, total))
+    w, e, t = decode(stored.obs)
+    return w, e, t, stored
+
+
+def check_exact(server, expected: dict[tuple[int, int], int], length: int) -> None:
+    """Every row of each (writer, env) stream up to its expected count is stored exactly once, byte for byte."""
+    w, e, t, stored = stored_rows(server)
+    assert len(t) == sum(expected.values())
+    triples = set(zip(w.tolist(), e.tolist(), t.tolist()))
+    assert len(triples) == len(t), "a row is stored twice"
+    for (writer, env), count in expected.items():
+        mine = (w == writer) & (e == env)
+        assert sorted(t[mine].tolist()) == list(range(count))
+        # an env's steps are consecutive transitions in its writer's order
+        assert np.all(np.diff(t[mine]) == 1)
+    np.testing.assert_array_equal(stored.next_obs, np.concatenate([encode(a, b, c + 1) for a, b, c in zip(w, e, t)]))
+    np.testing.assert_array_equal(stored.reward, reward_of(w, e, t).astype(np.float32))
+    np.testing.assert_array_equal(stored.action, t % 3)
+    np.testing.assert_array_equal(stored.terminated, episode_end(t, length))
+    assert not stored.truncated.any()
+
+
+def test_every_acknowledged_row_is_stored_once_and_reads_back_exactly():
+    server = rs.ReplayServer("uer", capacity=10_000, obs_shape=OBS_SHAPE, seed=0, num_cpus=0)
+    writers = [stream_writer(server, w, num_envs=w + 1, chunk_size=48, length=7) for w in range(3)]
+    acknowledged = ray.get([writer.write.remote(100) for writer in writers])
+    assert acknowledged == [100 * (w + 1) for w in range(3)]
+    check_exact(server, {(w, e): 100 for w in range(3) for e in range(w + 1)}, length=7)
+    stats = server.stats()
+    assert stats["inserts"] == len(server) == 600 and stats["duplicate_chunks"] == 0
+    assert {info["rows"] for info in stats["writers"].values()} == {100, 200, 300}
+
+
+def test_usr_samples_states_uniformly_with_several_writers():
+    # 12 states; each writer visits them with its own skew, so a transition sampler would not be uniform over states.
+    server = rs.ReplayServer("usr", capacity=20_000, obs_shape=(4,), seed=3, encoder=rc.ExactHash(), num_cpus=0)
+    rng = np.random.default_rng(0)
+    writers = [server.writer(num_envs=2, chunk_size=64) for _ in range(3)]
+    for w, writer in enumerate(writers):
+        weights = np.arange(1, 13, dtype=float) ** (w + 1)
+        for _ in range(500):
+            states = rng.choice(12, size=2, p=weights / weights.sum())
+            obs = np.repeat(states[:, None], 4, axis=1).astype(np.uint8)
+            writer.add_batch(obs, [0, 1], [0.0, 0.0], obs, [True, True])
+    for writer in writers:
+        writer.close()
+    assert len(server) == 3000
+    sampler = server.sampler(256, prefetch=2)
+    draws = np.concatenate([sampler.sample().obs[:, 0] for _ in range(60)])
+    frequencies = np.bincount(draws, minlength=12)
+    assert frequencies.sum() == 60 * 256
+    assert scipy_stats.chisquare(frequencies).pvalue > 1e-3
+    # the server's own replay counts agree with what the sampler received
+    assert server.replay_counts("state").sum() == server.stats()["samples"] >= 60 * 256
+
+
+@pytest.mark.parametrize("fast", ["learner", "writers"])
+def test_the_rate_limiter_keeps_the_ratio_within_its_error_buffer(fast):
+    spi, min_size, error_buffer, batch = 2.0, 200, 300.0, 32
+    limiter = rs.SampleToInsertRatio(samples_per_insert=spi, min_size_to_sample=min_size, error_buffer=error_buffer)
+    server = rs.ReplayServer("uer", capacity=100_000, obs_shape=OBS_SHAPE, seed=0, rate_limiter=limiter, num_cpus=0)
+    writer = stream_writer(server, 0, chunk_size=16, length=9)
+    pause = 0.002 if fast == "learner" else 0.0
+    writing = writer.write.remote(800, pause=pause)
+    sampler = server.sampler(batch, prefetch=0, timeout=1.0)  # no request left waiting when the writer stops
+    diffs = []
+    while True:
+        done, _ = ray.wait([writing], timeout=0)
+        stats = server.stats()
+        if stats["size"] >= min_size:
+            diffs.append(stats["inserts"] * spi - stats["samples"])
+        if done and stats["inserts"] * spi - stats["samples"] < limiter.min_diff + batch:
+            break
+        try:
+            sampler.sample()
+        except rs.RateLimiterTimeout:  # the writer finished between the two checks above
+            continue
+        if fast == "writers":
+            time.sleep(0.003)
+    assert ray.get(writing) == 800
+    stats = server.stats()
+    # Reverb's invariant: once past min_size_to_sample, inserts * spi - samples stays inside [min_diff, max_diff].
+    assert limiter.min_diff <= min(diffs) and max(diffs) <= limiter.max_diff
+    assert abs(stats["samples"] - spi * (stats["inserts"] - min_size)) <= error_buffer + batch
+    if fast == "learner":
+        assert stats["sample_waits"] > 0
+    else:
+        assert stats["insert_waits"] > 0
+
+
+def test_waits_time_out_with_a_clear_error_and_close_wakes_every_waiter():
+    server = rs.ReplayServer("uer", capacity=100, obs_shape=OBS_SHAPE, rate_limiter=rs.MinSize(10), num_cpus=0)
+    with pytest.raises(rs.RateLimiterTimeout, match=r"sample: waited 0.2 s .*size=0.*min_size_to_sample=10"):
+        server.sample(4, timeout=0.2)
+    waiting = [server.actor.sample.remote(4, None) for _ in range(3)]
+    time.sleep(0.2)
+    server.close()
+    for ref in waiting:
+        with pytest.raises(rs.ServerClosed):
+            rs.connection.get(ref, timeout=30)
+    with pytest.raises(rs.ServerClosed):
+        server.sampler(4, prefetch=0).sample()
+
+
+def test_a_killed_server_restarts_from_its_checkpoint_and_nothing_acknowledged_is_lost(tmp_path):
+    server = rs.ReplayServer(
+        "per", capacity=50_000, obs_shape=OBS_SHAPE, seed=1, checkpoint_dir=tmp_path, checkpoint_every=200, num_cpus=0
+    )
+    writers = [stream_writer(server, w, num_envs=2, chunk_size=40, length=11) for w in range(2)]
+    assert ray.get([writer.write.remote(150) for writer in writers]) == [300, 300]
+    sampler = server.sampler(16, prefetch=2)
+    batch = sampler.sample()
+    sampler.update_priorities(batch.index, np.ones(16))
+    before = server.stats()
+    writing = [writer.write.remote(300, pause=0.002) for writer in writers]
+    deadline = time.monotonic() + 60
+    while len(server) < 800 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    ray.kill(server.actor, no_restart=False)
+    assert ray.get(writing) == [900, 900]
+    for _ in range(5):  # the sampler goes on (its prefetched batches may predate the kill)
+        batch = sampler.sample()
+        assert batch.obs.shape == (16, 8)
+        sampler.update_priorities(batch.index, np.full(16, 2.0))
+    sampler.flush()
+    stats = server.stats()
+    assert stats["incarnation"] != before["incarnation"] and stats["restored_from"] is not None
+    check_exact(server, {(w, e): 450 for w in range(2) for e in range(2)}, length=11)
+    assert stats["inserts"] == 1800  # the limiter's counter came back with the checkpoint
+    assert sum(ray.get(writer.stats.remote())["reconnects"] for writer in writers) >= 1
+
+
+def test_a_writer_killed_mid_chunk_loses_only_its_unsent_rows():
+    server = rs.ReplayServer("uer", capacity=50_000, obs_shape=OBS_SHAPE, num_cpus=0)
+    writer = stream_writer(server, 5, chunk_size=50, length=13)
+    assert ray.get(writer.write.remote(120)) == 120  # flushed: 50 + 50 + 20
+    endless = writer.write.remote(100_000, flush=False, pause=0.0005)
+    deadline = time.monotonic() + 60
+    while len(server) < 400 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    ray.kill(writer)
+    with pytest.raises(ray.exceptions.RayActorError):
+        ray.get(endless)
+    w, e, t, _ = stored_rows(server)
+    assert set(w.tolist()) == {5} and len(t) >= 400
+    assert sorted(t.tolist()) == list(range(len(t)))  # a prefix of the stream, each row once
+    assert (len(t) - 120) % 50 == 0  # whole chunks only: the unsent partial chunk is the only loss
+    check_exact(server, {(5, 0): len(t)}, length=13)
+
+
+def local_error(call, **arguments):
+    try:
+        call(**arguments)
+    except (TypeError, ValueError) as error:
+        return type(error), str(error)
+    raise AssertionError("the local buffer accepted it")
+
+
+BAD_ROWS = [
+    dict(obs=np.zeros(7, np.uint8)),
+    dict(obs=np.zeros(8, np.float32)),
+    dict(action=-1),
+    dict(action=1.5),
+    dict(reward=float("nan")),
+    dict(terminated="yes"),
+    dict(next_obs=np.zeros((2, 8), np.uint8)),
+]
+
+
+def test_bad_input_is_refused_on_the_writer_side_with_the_buffers_errors():
+    server = rs.ReplayServer("usar", capacity=100, obs_shape=OBS_SHAPE, num_cpus=0)
+    local = rc.make_buffer("usar", capacity=100, obs_shape=OBS_SHAPE)
+    writer = server.writer(chunk_size=1)
+    for bad in BAD_ROWS:
+        row = dict(obs=np.zeros(8, np.uint8), action=0, reward=0.0, next_obs=np.ones(8, np.uint8), terminated=False)
+        row.update(bad)
+        kind, message = local_error(local.add, **row)
+        assert "\n" not in message
+        with pytest.raises(kind) as raised:
+            writer.add(**row)
+        assert str(raised.value) == message
+        rows = {k: np.stack([np.asarray(v)] * 2) for k, v in row.items()}
+        kind, message = local_error(local.add_batch, **rows)
+        with pytest.raises(kind) as raised:
+            writer.add_batch(**rows)
+        assert str(raised.value) == message
+    writer.flush()
+    assert len(server) == 0 and writer.pending == 0
+    writer.add(np.zeros(8, np.uint8), 1, 0.5, np.ones(8, np.uint8), True)  # a good row still goes through
+    writer.flush()
+    assert len(server) == 1
+
+
+def test_bad_server_writer_and_sampler_arguments_name_themselves():
+    with pytest.raises(ValueError, match="num_envs: expected it per writer"):
+        rs.ReplayServer("uer", capacity=10, obs_shape=OBS_SHAPE, num_envs=2)
+    with pytest.raises(TypeError, match="rate_limiter: expected"):
+        rs.ReplayServer("uer", capacity=10, obs_shape=OBS_SHAPE, rate_limiter=5)
+    with pytest.raises(ValueError, match="rate_limiter: expected min_size_to_sample <= capacity = 10"):
+        rs.ReplayServer("uer", capacity=10, obs_shape=OBS_SHAPE, rate_limiter=rs.MinSize(11))
+    with pytest.raises(ValueError, match="max_restarts: expected 0 without a checkpoint_dir"):
+        rs.ReplayServer("uer", capacity=10, obs_shape=OBS_SHAPE, max_restarts=3)
+    with pytest.raises(ValueError, match="capacity"):  # the buffer's own check
+        rs.ReplayServer("uer", capacity=0, obs_shape=OBS_SHAPE)
+    with pytest.raises(
+        ValueError,
+        match=r"error_buffer: expected a range at least 2 \* max\(1, samples_per_insert\) = 4 wide, got \[19, 21\]",
+    ):
+        rs.SampleToInsertRatio(2.0, 10, 1.0)
+    limiter = rs.SampleToInsertRatio(1.0, 10, 40.0)
+    server = rs.ReplayServer("uer", capacity=100, obs_shape=OBS_SHAPE, rate_limiter=limiter, num_cpus=0)
+    with pytest.raises(ValueError, match="chunk_size: expected chunk_size \\* samples_per_insert <= half"):
+        server.writer(chunk_size=41)
+    with pytest.raises(ValueError, match="batch_size: expected at most half"):
+        server.sampler(41)
+    with pytest.raises(TypeError, match="num_envs: expected an integer"):
+        server.writer(num_envs=1.5)
+    with pytest.raises(ValueError, match="prefetch: expected an integer >= 0"):
+        server.sampler(4, prefetch=-1)
+
+
+def test_n_step_windows_never_join_two_writers_episodes():
+    n, gamma, length = 3, 0.5, 5
+    server = rs.ReplayServer("uer", capacity=10_000, obs_shape=OBS_SHAPE, seed=2, n_step=n, gamma=gamma, num_cpus=0)
+    writers = [server.writer(num_envs=2, chunk_size=8) for _ in range(2)]
+    for t in range(23):  # interleaved chunks; the last episode of every env is unfinished
+        for w, writer in enumerate(writers):
+            writer.add_batch(*step_rows(w, 2, t, length))
+    for writer in writers:
+        writer.flush()
+    assert len(server) == 4 * 20  # whole episodes only
+    for writer in writers:
+        writer.close()  # sends the unfinished episodes, their last row truncated
+    assert len(server) == 4 * 23
+    batch = server.sample(512)
+    w, e, t = decode(batch.obs)
+    steps = np.minimum(n, np.where(t >= 20, 23, (t // length + 1) * length) - t)
+    expected = sum(gamma**k * np.where(k < steps, reward_of(w, e, t + k), 0.0) for k in range(n))
+    np.testing.assert_allclose(batch.reward, expected.astype(np.float32), rtol=1e-6)
+    np.testing.assert_array_equal(batch.next_obs, np.concatenate([encode(*r) for r in zip(w, e, t + steps)]))
+    np.testing.assert_allclose(batch.discount, gamma**steps)
+    np.testing.assert_array_equal(batch.terminated, (t < 20) & ((t + steps) % length == 0))
+
+
+def test_save_and_load_give_the_same_samples(tmp_path):
+    kwargs = dict(capacity=1000, obs_shape=OBS_SHAPE, seed=7, num_cpus=0)
+    first = rs.ReplayServer("psr", **kwargs)
+    with first.writer(num_envs=2, chunk_size=16) as writer:
+        for t in range(100):
+            writer.add_batch(*step_rows(0, 2, t % 17, 6))
+    first.sample(8)
+    first.save(tmp_path / "saved")
+    second = rs.ReplayServer("psr", **kwargs)
+    second.load(tmp_path / "saved")
+    assert second.stats()["inserts"] == 200 and second.stats()["samples"] == 8
+    for _ in range(3):
+        a, b = first.sample(32), second.sample(32)
+        np.testing.assert_array_equal(a.index, b.index)
+        np.testing.assert_array_equal(a.obs, b.obs)
+    with pytest.raises(FileNotFoundError, match="no replay server checkpoint"):
+        second.load(tmp_path / "nothing")
+
+
+def test_the_sampler_gives_torch_tensors_with_device():
+    torch = pytest.importorskip("torch")
+    server = rs.ReplayServer("per", capacity=100, obs_shape=OBS_SHAPE, seed=0, num_cpus=0)
+    with server.writer() as writer:
+        for t in range(20):
+            writer.add_batch(*step_rows(0, 1, t, 4))
+    with server.sampler(8, device="cpu") as sampler:
+        batch = sampler.sample()
+        assert isinstance(batch.obs, torch.Tensor) and batch.obs.shape == (8, 8)
+        sampler.update_priorities(batch.index, torch.ones(8))
+        sampler.update_priorities(batch.index, np.full(8, np.nan))
+        with pytest.raises(ValueError, match="td_error"):
+            sampler.flush()
+
+
+def test_import_without_ray_names_the_extra():
+    code = "import sys; sys.modules['ray'] = None\ntry:\n import replaycore.server\nexcept ImportError as e:\n print(e)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "replaycore.server needs Ray: pip install 'replaycore[ray]'"
