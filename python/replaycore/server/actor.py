@@ -30,6 +30,12 @@ from replaycore.server.rate_limiter import RateLimiter
 STORAGE_ARGUMENTS = ("obs_shape", "obs_dtype", "action_shape", "action_dtype", "frame_stack", "frame_axis")
 
 
+def _node_id() -> str | None:
+    import ray
+
+    return ray.get_runtime_context().get_node_id() if ray.is_initialized() else None
+
+
 class ServerActor:
     """The actor class; users hold a :class:`replaycore.server.ReplayServer` instead."""
 
@@ -294,6 +300,7 @@ class ServerActor:
             incarnation=self._incarnation,
             restored_from=self._restored_from,
             closed=self._closed,
+            node_id=_node_id(),
         )
         return stats
 
