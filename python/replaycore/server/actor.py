@@ -284,7 +284,7 @@ class ServerActor:
 
     async def stats(self) -> dict[str, Any]:
         elapsed = max(time.monotonic() - self._started, 1e-9)
-        stats = dict(self._stats)
+        stats: dict[str, Any] = dict(self._stats)
         stats.update(
             size=len(self._buffer),
             capacity=self._buffer.capacity,

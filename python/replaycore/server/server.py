@@ -144,7 +144,7 @@ class ReplayServer:
         if namespace is not None:
             options["namespace"] = namespace
         options.update(actor_options or {})
-        actor = (
+        actor: Any = (
             ray.remote(ServerActor)
             .options(**options)
             .remote(
@@ -166,7 +166,7 @@ class ReplayServer:
     @classmethod
     def connect(cls, name: str, namespace: str | None = None) -> ReplayServer:
         """The server started elsewhere with ``ReplayServer(..., name=name)``."""
-        actor = ray.get_actor(name, namespace=namespace)
+        actor: Any = ray.get_actor(name, namespace=namespace)
         return cls._from_actor(actor, connection.get(actor.spec.remote()))
 
     @classmethod

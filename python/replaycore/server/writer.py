@@ -51,8 +51,12 @@ class _EnvRows:
     __slots__ = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "ready")
 
     def __init__(self) -> None:
-        for field in _FIELDS:
-            setattr(self, field, [])
+        self.obs: list[np.ndarray] = []
+        self.action: list[np.ndarray] = []
+        self.reward: list[float] = []
+        self.next_obs: list[np.ndarray] = []
+        self.terminated: list[bool] = []
+        self.truncated: list[bool] = []
         self.ready = 0
 
     def __len__(self) -> int:
