@@ -151,9 +151,22 @@ class Sampler:
         while self._updates:
             self._check_updates(block=True)
 
-    def close(self) -> None:
-        """Drops the prefetched requests and waits for the priority updates."""
+    def _cancel_requests(self) -> None:
+        # Cancels the prefetched requests and collects their outcome, so that none is left
+        # waiting on the server or reported later as an unhandled error.
+        requests = list(self._requests)
         self._requests.clear()
+        for ref in requests:
+            connection.ray.cancel(ref)
+        for ref in requests:
+            try:
+                connection.ray.get(ref, timeout=10)
+            except Exception:  # noqa: BLE001, S110 - cancelled, closed or dead: nothing to keep
+                pass
+
+    def close(self) -> None:
+        """Cancels the prefetched requests and waits for the priority updates."""
+        self._cancel_requests()
         try:
             self.flush()
         finally:
@@ -166,7 +179,7 @@ class Sampler:
         if kind is None:
             self.close()
         else:
-            self._requests.clear()
+            self._cancel_requests()
             self._updates.clear()
 
     @property
