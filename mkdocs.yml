@@ -42,6 +42,7 @@ nav:
       - State keys and encoders: guide/state-keys.md
       - Adding experience: guide/adding.md
       - Checkpoints and threads: guide/checkpoints.md
+      - Replay server (Ray): guide/server.md
       - Integrations: integrations.md
       - DQN experiments: experiments.md
   - API reference:
@@ -51,6 +52,7 @@ nav:
       - DQN: reference/dqn.md
       - Environments: reference/envs.md
       - Experiments: reference/experiments.md
+      - Replay server: reference/server.md
   - Results:
       - Sampling distributions (chapter 4): analysis.md
       - Reproducing chapter 5: reproduction.md
