@@ -322,3 +322,18 @@ def test_import_without_ray_names_the_extra():
     code = "import sys; sys.modules['ray'] = None\ntry:\n import replaycore.server\nexcept ImportError as e:\n print(e)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "replaycore.server needs Ray: pip install 'replaycore[ray]'"
+
+
+def test_actor_priorities_are_the_rows_initial_priorities():
+    server = rs.ReplayServer("per", capacity=100, obs_shape=OBS_SHAPE, seed=5, alpha=1.0, num_cpus=0)
+    with server.writer(chunk_size=4) as writer:
+        for t in range(10):
+            writer.add(encode(0, 0, t)[0], 0, 0.0, encode(0, 0, t + 1)[0], False, priority=100.0 if t == 3 else 0.0)
+        with pytest.raises(ValueError, match="priority: expected finite real numbers, got nan"):
+            writer.add(encode(0, 0, 10)[0], 0, 0.0, encode(0, 0, 11)[0], False, priority=float("nan"))
+        with pytest.raises(ValueError, match="priority: expected 2 values"):
+            writer.add_batch(
+                encode(0, 0, [10, 11]), [0, 0], [0.0, 0.0], encode(0, 0, [11, 12]), [False, False], priority=[1.0]
+            )
+    _, _, t = decode(server.sample(1000).obs)
+    assert (t == 3).mean() > 0.99  # p = |100| + eps against eps = 1e-6 for the nine others

@@ -215,9 +215,18 @@ class ServerActor:
         if seq <= self._applied[writer_id]:
             self._stats["duplicate_chunks"] += 1
             return seq, self._durable_seq(writer_id)
+        first = self._buffer.total_added
         self._buffer.add_batch(
             chunk["obs"], chunk["action"], chunk["reward"], chunk["next_obs"], chunk["terminated"], chunk["truncated"]
         )
+        priority = chunk.get("priority")
+        if priority is not None and self._buffer.has_priorities:
+            # The actor's initial priorities, set in the same event-loop step as the rows, so no
+            # sample sees the rows with the default priority. Rows already evicted (a chunk
+            # larger than the capacity) and rows given none (NaN) are skipped.
+            index = np.arange(first, first + rows, dtype=np.int64)
+            keep = ~np.isnan(priority) & (index >= self._buffer.oldest_index)
+            self._buffer.update_priorities(index[keep], priority[keep])
         self._inserts += rows
         self._applied[writer_id] = seq
         self._writer_rows[writer_id] += rows
@@ -265,6 +274,11 @@ class ServerActor:
                 index, td_error = index[live], td_error[live]
         self._buffer.update_priorities(index, td_error)  # the buffer's own checks and errors
         return int(index.size)
+
+    async def set_beta(self, beta: float) -> None:
+        """The importance-weight exponent of a prioritized buffer (a no-op for the others)."""
+        if self._buffer.has_priorities:
+            self._buffer.beta = beta  # type: ignore[attr-defined]
 
     # -- reading --------------------------------------------------------------------------
     async def size(self) -> int:

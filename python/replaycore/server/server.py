@@ -212,6 +212,10 @@ class ReplayServer:
         """The buffer's ``update_priorities`` for the rows still live; returns how many."""
         return self._call("update_priorities", None, np.asarray(index), np.asarray(td_error))
 
+    def set_beta(self, beta: float) -> None:
+        """Sets a prioritized buffer's importance-weight exponent (no-op for the others)."""
+        self._call("set_beta", check.real("beta", beta))
+
     def replay_counts(self, kind: str = "transition") -> np.ndarray:
         return self._call("replay_counts", kind)
 

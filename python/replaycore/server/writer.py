@@ -42,13 +42,29 @@ from replaycore import _validation as check
 from replaycore.server import connection
 from replaycore.server.errors import ServerClosed, StaleIncarnation
 
-_FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "truncated")
+_FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "priority")
+
+
+def _priorities(priority: Any, rows: int) -> np.ndarray:
+    """``rows`` initial priorities (NaN: none), checked: finite reals, one per row."""
+    if priority is None:
+        return np.full(max(rows, 1), np.nan)
+    try:
+        values = np.asarray(priority, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"priority: expected real numbers or None, got {type(priority).__name__}") from None
+    values = values.reshape(-1) if rows else values.reshape(1)
+    if rows and values.shape != (rows,):
+        raise ValueError(f"priority: expected {rows} values (one per row), got shape {np.shape(priority)}")
+    if not np.isfinite(values).all():
+        raise ValueError(f"priority: expected finite real numbers, got {values[~np.isfinite(values)][0]}")
+    return values
 
 
 class _EnvRows:
     """One env's rows not sent yet; ``ready`` leading rows may go into the next chunk."""
 
-    __slots__ = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "ready")
+    __slots__ = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "priority", "ready")
 
     def __init__(self) -> None:
         self.obs: list[np.ndarray] = []
@@ -57,6 +73,7 @@ class _EnvRows:
         self.next_obs: list[np.ndarray] = []
         self.terminated: list[bool] = []
         self.truncated: list[bool] = []
+        self.priority: list[float] = []  # NaN: none given (the buffer's default for new rows)
         self.ready = 0
 
     def __len__(self) -> int:
@@ -143,10 +160,23 @@ class Writer:
 
     # -- adding ---------------------------------------------------------------------------
     def add(
-        self, obs: Any, action: Any, reward: float, next_obs: Any, terminated: bool, truncated: bool = False
+        self,
+        obs: Any,
+        action: Any,
+        reward: float,
+        next_obs: Any,
+        terminated: bool,
+        truncated: bool = False,
+        *,
+        priority: float | None = None,
     ) -> None:
-        """A local buffer's ``add``: the same checks and errors, then the row joins its env's run."""
+        """A local buffer's ``add``: the same checks and errors, then the row joins its env's run.
+
+        ``priority`` (optional) is the row's initial TD error as the actor computed it (Ape-X):
+        a prioritized server sets ``p = |priority| + eps`` when it stores the row, instead of the
+        largest priority so far; other servers ignore it."""
         self._check_open()
+        priorities = _priorities(priority, 1)
         self._validator.add(obs, action, reward, next_obs, terminated, truncated)
         self._append(
             self._next_env,
@@ -156,16 +186,28 @@ class Writer:
             np.array(next_obs, dtype=self._obs_dtype),
             bool(terminated),
             bool(truncated),
+            priorities[0],
         )
         self._next_env = (self._next_env + 1) % self._num_envs
         self._maybe_send()
 
     def add_batch(
-        self, obs: Any, action: Any, reward: Any, next_obs: Any, terminated: Any, truncated: Any = None
+        self,
+        obs: Any,
+        action: Any,
+        reward: Any,
+        next_obs: Any,
+        terminated: Any,
+        truncated: Any = None,
+        *,
+        priority: Any = None,
     ) -> None:
         """A local buffer's ``add_batch``: every row checked before any is kept; row r goes to
-        env ``(rows added so far + r) % num_envs``."""
+        env ``(rows added so far + r) % num_envs``. ``priority``: one initial TD error per row
+        (see :meth:`add`)."""
         self._check_open()
+        rows_given = np.shape(reward)[0] if np.ndim(reward) else 0
+        priorities = _priorities(priority, rows_given)
         self._validator.add_batch(obs, action, reward, next_obs, terminated, truncated)
         obs = np.asarray(obs, dtype=self._obs_dtype)
         next_obs = np.asarray(next_obs, dtype=self._obs_dtype)
@@ -182,12 +224,16 @@ class Writer:
                 next_obs[row].copy(),
                 bool(terminated[row]),
                 bool(truncated[row]),
+                priorities[row],
             )
             self._next_env = (self._next_env + 1) % self._num_envs
         self._maybe_send()
 
-    def _append(self, env: int, obs, action, reward, next_obs, terminated: bool, truncated: bool) -> None:
+    def _append(
+        self, env: int, obs, action, reward, next_obs, terminated: bool, truncated: bool, priority: float
+    ) -> None:
         rows = self._envs[env]
+        rows.priority.append(priority)
         rows.obs.append(obs)
         rows.action.append(action)
         rows.reward.append(reward)
@@ -217,6 +263,9 @@ class Writer:
             "terminated": np.array([t for part in parts for t in part["terminated"]], dtype=bool),
             "truncated": np.array([t for part in parts for t in part["truncated"]], dtype=bool),
         }
+        priority = np.array([p for part in parts for p in part["priority"]], dtype=np.float64)
+        if not np.isnan(priority).all():
+            chunk["priority"] = priority
         self._seq += 1
         self.rows_sent += len(chunk["reward"])
         self._kept[self._seq] = chunk
