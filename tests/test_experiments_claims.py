@@ -1,11 +1,13 @@
 """The claims of the chapter-5 report: the exact stratified permutation test against scipy's
-exact Mann-Whitney test and against brute-force enumeration, and each verdict rule on runs
+exact Mann-Whitney test and against brute-force enumeration, and each interval rule on runs
 built to hold, to fail and to be undecided."""
 
 from itertools import combinations, product
 
 import numpy as np
 import pytest
+
+pytest.importorskip("rliable")
 
 from replaycore.experiments.claims import CLAIMS, RunStats, evaluate, evaluate_all, stratified_p_value
 
@@ -80,48 +82,63 @@ def lava_hard(uer, per, ter, usr, usar):
     ]
 
 
+REPS = 500  # bootstrap resamples: enough for these separated or overlapping cases
+
+
+def outcomes(result):
+    return {t.test.text(): t.outcome for t in result.tests}
+
+
 def test_claim_1_holds_when_the_uniform_state_samplers_and_ter_solve_and_the_others_fail():
-    result = evaluate(CLAIM[1], lava_hard([-300] * 3, [-310] * 3, [250, 260, 270], [300, 290, 280], [200, 210, 220]), 3)
+    result = evaluate(
+        CLAIM["1"], lava_hard([-300] * 3, [-310] * 3, [250, 260, 270], [300, 290, 280], [200, 210, 220]), 3, REPS
+    )
     assert result.verdict == "held"
-    assert [round(c.p_claimed, 6) for c in result.comparisons] == [0.05] * 6
-    assert all(c.holds for c in result.conditions)
+    assert set(outcomes(result).values()) == {"supports"} and len(result.tests) == 11
+    assert [round(t.p_exact, 6) for t in result.tests if t.p_exact is not None] == [0.05] * 6
+    # Every seed of USR above every seed of UER: P(USR > UER) is 1 in every resample.
+    first = next(t for t in result.tests if t.test.text() == "USR > UER")
+    assert (first.estimate.estimate, first.estimate.low, first.estimate.high) == (1.0, 1.0, 1.0)
 
 
 def test_claim_1_is_not_held_when_uer_solves_lava_hard():
-    result = evaluate(CLAIM[1], lava_hard([300, 290, -300], [-310] * 3, [250] * 3, [-300, 280, 290], [200] * 3), 3)
+    uer = [300, 290, 295, 305, 299]
+    rows = lava_hard(uer, [-310] * 5, [250] * 5, [280, 281, 282, 283, 284], [200] * 5)
+    result = evaluate(CLAIM["1"], rows, 5, REPS)
     assert result.verdict == "not held"
-    failed = [c.text for c in result.conditions if c.holds is False]
-    assert failed == ["UER fails lava-hard"]
+    contradicted = sorted(text for text, outcome in outcomes(result).items() if outcome == "contradicts")
+    # UER's IQM is far above 0, and every seed of UER is above every seed of USR, USAR and TER.
+    assert contradicted == ["TER > UER", "UER fails (IQM < 0)", "USAR > UER", "USR > UER"]
 
 
 def test_a_missing_seed_leaves_the_claim_inconclusive_however_clear_the_rest():
     complete = lava_hard([-300] * 3, [-310] * 3, [250, 260, 270], [300, 290, 280], [200, 210, 220])
-    result = evaluate(CLAIM[1], complete[:-1], 3)  # USAR seed 2 missing
+    result = evaluate(CLAIM["1"], complete[:-1], 3, REPS)  # USAR seed 2 missing
     assert result.verdict == "inconclusive" and result.missing == ["lava-hard usar (2 of 3 seeds finished)"]
-    # Counted complete (a tree of 2 seeds), it is still undecided: 2 seeds of USAR against 3 of
-    # UER separate completely at p = 1/C(5, 2) = 0.1 at best.
-    two = evaluate(CLAIM[1], complete[:-1], 2)
-    assert two.verdict == "inconclusive" and not two.missing
-    usar = [c.p_claimed for c in two.comparisons if c.comparison.greater == "usar"]
-    assert usar == [pytest.approx(0.1)] * 2
+    assert set(outcomes(result).values()) == {"supports"}  # shown as they stand
 
 
 def test_overlapping_seeds_leave_the_claim_inconclusive():
-    # Every condition holds but USAR's seeds and PER's interleave: not resolved by 3 seeds.
-    result = evaluate(CLAIM[1], lava_hard([-300] * 3, [-310, 5, -300], [250] * 3, [300] * 3, [-5, 200, 210]), 3)
-    assert all(c.holds for c in result.conditions)
+    # USAR's seeds and PER's interleave, and USAR's IQM interval reaches below 0.
+    result = evaluate(
+        CLAIM["1"], lava_hard([-300] * 3, [-310, 5, -300], [250] * 3, [300] * 3, [-305, 200, 210]), 3, REPS
+    )
     assert result.verdict == "inconclusive"
+    assert outcomes(result)["USAR > PER"] == "open" and outcomes(result)["USAR solves (IQM > 0)"] == "open"
 
 
-def test_claim_2_is_not_held_when_per_learns_faster_than_ter_everywhere():
+def test_claim_2_reads_lava_hard_and_2b_every_minigrid_env():
     rows = []
     for env in ("simple-crossing", "lava-easy", "lava-hard"):
         for buffer, auc in (("uer", 0), ("per", 100), ("ter", -100), ("usr", 50), ("usar", 40)):
             rows += runs(env, buffer, [0, 0, 0], auc=[auc + seed for seed in range(3)])
-    result = evaluate(CLAIM[2], rows, 3)
-    per = next(c for c in result.comparisons if (c.comparison.greater, c.comparison.lesser) == ("ter", "per"))
-    assert per.p_reverse == pytest.approx(1 / 20**3) and per.envs == ["lava-easy", "lava-hard", "simple-crossing"]
-    assert result.verdict == "not held"
+    verdicts = {r.claim.number: r for r in evaluate_all(rows, reps=REPS)}
+    assert verdicts["2"].envs == ["lava-hard"] and verdicts["2"].verdict == "not held"
+    wide = verdicts["2b"]
+    per = next(t for t in wide.tests if t.test.text() == "TER > PER")
+    assert per.envs == ["lava-easy", "lava-hard", "simple-crossing"] and per.outcome == "contradicts"
+    assert per.p_exact == pytest.approx(1.0) and per.estimate.high == 0.0
+    assert wide.verdict == "not held"
 
 
 def test_claim_4_and_5_read_the_state_entropies():
@@ -129,32 +146,39 @@ def test_claim_4_and_5_read_the_state_entropies():
     for env in ("lava-easy", "lava-hard"):
         for buffer, entropy in (("uer", 0.92), ("per", 0.93), ("ter", 0.95), ("usr", 0.98)):
             rows += [RunStats(env, buffer, s, 0.0, 0.0, entropy + s / 1000, entropy + 0.01) for s in range(3)]
-    verdicts = {r.claim.number: r for r in evaluate_all(rows)}
-    assert sorted(verdicts) == [1, 2, 4, 5]  # every claim on these envs; claim 3 is MinAtar's
-    assert verdicts[4].verdict == "held"
-    assert verdicts[5].verdict == "held"
-    # PER's largest snapshot at USR's level: the condition of claim 5 fails.
+    verdicts = {r.claim.number: r for r in evaluate_all(rows, reps=REPS)}
+    assert sorted(verdicts) == ["1", "2", "2b", "4", "5"]  # every claim on these envs; claim 3 is MinAtar's
+    assert verdicts["4"].verdict == "held" and verdicts["5"].verdict == "held"
+    # PER's largest snapshot above USR's training mean in every run: claim 5 is contradicted.
     reached = [r if r.buffer != "per" else RunStats(r.env, "per", r.seed, 0, 0, 0.93, 0.99) for r in rows]
-    assert evaluate(CLAIM[5], reached, 3).verdict == "not held"
-    # PER and UER 0.05 apart: "PER ≈ UER" fails.
+    assert evaluate(CLAIM["5"], reached, 3, REPS).verdict == "not held"
+    # UER and PER far apart changes nothing: the claim does not compare them.
     apart = [r if r.buffer != "uer" else RunStats(r.env, "uer", r.seed, 0, 0, 0.88, 0.89) for r in rows]
-    assert evaluate(CLAIM[4], apart, 3).verdict == "not held"
+    assert evaluate(CLAIM["4"], apart, 3, REPS).verdict == "held"
 
 
-def test_claim_3_reads_closeness_and_ters_shortfall_per_game():
+def test_claim_3_reads_closeness_as_an_equivalence_margin_and_ters_shortfall():
     games = ("breakout", "asterix", "space-invaders")
     rows = []
     for game in games:
-        for buffer, late in (("uer", 10), ("per", 12), ("ter", 2), ("usr", 10.5), ("usar", 9.5)):
+        for buffer, late in (("uer", 10), ("per", 10.4), ("ter", 2), ("usr", 10.5), ("usar", 9.5)):
             rows += runs(game, buffer, [late + seed / 10 for seed in range(3)])
-    result = evaluate(CLAIM[3], rows, 3)
+    result = evaluate(CLAIM["3"], rows, 3, REPS)
     assert result.not_run == ["freeway", "seaquest"] and not result.missing  # judged on the games run
-    assert all(c.holds for c in result.conditions)
-    assert all(c.p_claimed == pytest.approx(1 / 20**3) for c in result.comparisons)
+    assert set(outcomes(result).values()) == {"supports"}
     assert result.verdict == "held"
-    # USAR at half of UER's and PER's returns: not close, so the claim is not held.
-    far = [r if r.buffer != "usar" else RunStats(r.env, "usar", r.seed, 5.0, 5.0, None, None) for r in rows]
-    result = evaluate(CLAIM[3], far, 3)
-    usar = next(c for c in result.conditions if c.text.startswith("USAR"))
-    assert usar.holds is False and "(not close)" in usar.detail
+    # USAR at half of UER's and PER's returns: its ratio interval lies outside 1 +- 0.25.
+    far = [
+        r if r.buffer != "usar" else RunStats(r.env, "usar", r.seed, 5.0 + r.seed / 10, 5.0, None, None) for r in rows
+    ]
+    result = evaluate(CLAIM["3"], far, 3, REPS)
+    usar = next(t for t in result.tests if t.test.text() == "USAR within 25% of UER")
+    assert usar.outcome == "contradicts" and usar.refuting.high < 0.75
     assert result.verdict == "not held"
+    # USR at 1.2 times UER with seeds that spread: the interval straddles the margin, so it is open.
+    spread = [
+        r if r.buffer != "usr" else RunStats(r.env, "usr", r.seed, [8.0, 12.0, 16.0][r.seed], 0, None, None)
+        for r in rows
+    ]
+    result = evaluate(CLAIM["3"], spread, 3, REPS)
+    assert outcomes(result)["USR within 25% of UER"] == "open" and result.verdict == "inconclusive"

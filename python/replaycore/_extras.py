@@ -21,6 +21,7 @@ EXTRA_OF: dict[str, tuple[str, str]] = {
     "stable_baselines3": ("stable-baselines3", "sb3"),
     "ale_py": ("ale-py", "atari"),
     "ray": ("ray", "ray"),
+    "rliable": ("rliable", "torch"),
 }
 
 

@@ -1,24 +1,33 @@
-"""The thesis's chapter-5 claims as tests over a results tree, each with a verdict.
+"""The thesis's chapter-5 claims as tests over a results tree, each with a verdict from
+interval estimates (:mod:`replaycore.experiments.intervals`: rliable's stratified bootstrap).
 
-Every claim is a set of *comparisons* (buffer A above buffer B in one per-run statistic, over
-some environments) and of *conditions* (statements about the runs themselves, such as "a
-majority of the seeds reach a positive return"). A comparison is an exact one-sided
-permutation test: the statistic is the Mann-Whitney U of A against B summed over the
-environments, and the null distribution permutes the buffer labels within each environment,
-so environments on different return scales are never mixed (van Elteren's stratified test, here
-computed exactly). With 3 seeds against 3 on one environment the smallest attainable p-value is
-1/20 = 0.05, reached only when every seed of A is above every seed of B.
+Every claim is a set of *tests*, each of one of three kinds, on one per-run statistic pooled
+over the claim's environments (a ``(seeds, envs)`` score matrix per buffer):
 
-Verdicts, with ``alpha`` = 0.05 for every comparison:
+- a **comparison** "A above B": the probability of improvement P(A > B) (Mann-Whitney U over
+  n_a n_b, averaged over the envs) supports it when its interval lies above 0.5 and
+  contradicts it when its interval lies below 0.5;
+- a **level** "A solves / fails an env": A's interquartile mean (IQM) supports it when its
+  interval lies above / below the level, and contradicts it when the interval lies on the
+  other side;
+- a **closeness** "A within m of B": the IQM of A's scores over B's per-env mean supports it
+  when its interval lies inside [1 - m, 1 + m] (an equivalence margin stated with the claim,
+  never a point threshold) and contradicts it when the interval lies wholly outside.
 
-- **inconclusive** while any run the claim needs is missing (``seeds`` finished runs per
-  environment and buffer); the comparisons and conditions are still shown, as they stand;
-- then **not held** when some condition fails, or some comparison goes the other way with
-  p <= alpha / k for the claim's k comparisons (Bonferroni: "some comparison reversed" is a
-  union of k tests, so each is held to alpha / k and the claim's false refutations to alpha);
-- **held** when every comparison goes the claimed way with p <= alpha and every condition holds
-  (an intersection of tests, which needs no correction);
-- **inconclusive** otherwise (differences that the seeds cannot resolve).
+A test *supports* its statement at ``LEVEL`` (95 % intervals), and *contradicts* it at
+1 - (1 - LEVEL) / k for the claim's k tests (Bonferroni: "some test contradicted" is a union of
+k events, so each is held to a k times smaller error and the claim's false refutations to
+1 - LEVEL). Verdicts:
+
+- **inconclusive** while any run the claim needs is missing (``seeds`` finished runs per env
+  and buffer); the tests are still shown, as they stand;
+- then **not held** when some test contradicts its statement;
+- **held** when every test supports its statement;
+- **inconclusive** otherwise (differences the seeds cannot resolve).
+
+The exact stratified permutation p-value of each comparison (van Elteren's test computed
+exactly: the Mann-Whitney U summed over envs, labels permuted within each env) is shown beside
+its interval, for readers who think in p-values; it does not decide verdicts.
 """
 
 from __future__ import annotations
@@ -26,21 +35,24 @@ from __future__ import annotations
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from itertools import combinations
-from typing import Callable, Mapping, NamedTuple, Sequence
+from typing import Callable, Mapping, NamedTuple, Sequence, Union
 
 import numpy as np
 
+from replaycore.experiments.intervals import REPS, Interval, improvement_interval, iqm_interval, ratio_interval
 from replaycore.experiments.results import Curve
 from replaycore.experiments.summary import LAST_EVALUATIONS, area_under_curve, late_return
 
-ALPHA = 0.05
+LEVEL = 0.95  # every supporting interval; a contradicting one is at 1 - (1 - LEVEL) / k
 MINIGRID = ("simple-crossing", "lava-easy", "lava-hard")
 LAVA = ("lava-easy", "lava-hard")
 MINATAR = ("freeway", "breakout", "asterix", "space-invaders", "seaquest")
-# Claim 3's "close": within this fraction of the mean of UER's and PER's mean late returns.
-CLOSE_FRACTION = 0.25
-# Claim 4's "PER ≈ UER": normalised state entropies that differ by at most this much.
-ENTROPY_TOLERANCE = 0.02
+# Claim 3's "close": the IQM of USR's (USAR's) late return over UER's (PER's) mean, game by
+# game, within 1 +- this margin. The thesis gives no number; 25 % is this package's reading.
+CLOSE_MARGIN = 0.25
+# A run "solves" a MiniGrid env when its late return is above this: most evaluation episodes
+# reach the goal (a failing agent scores about -324, a fast one about +310).
+SOLVED_RETURN = 0.0
 
 
 @dataclass(frozen=True)
@@ -118,7 +130,7 @@ def stratified_p_value(a: Mapping[str, Sequence[float]], b: Mapping[str, Sequenc
     return sum(n for s, n in distribution.items() if s >= observed) / sum(distribution.values())
 
 
-# -- claims -----------------------------------------------------------------------------------
+# -- statistics -----------------------------------------------------------------------------------
 class Statistic(NamedTuple):
     label: str  # in claims.md's tables and the figures' titles
     axis_label: str  # on a figure's axis
@@ -139,45 +151,72 @@ STATISTICS: dict[str, Statistic] = {
 }
 
 
+# -- tests ------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Comparison:
-    """``greater`` above ``lesser`` in ``statistic``, tested over ``envs`` (the claim's)."""
+    """``greater`` above ``lesser`` in ``statistic``: P(greater > lesser) above 0.5."""
 
     greater: str
     lesser: str
     statistic: str
-    # Compare one statistic of ``greater`` with another of ``lesser`` (claim 5: PER's largest
-    # entropy snapshot against USR's training mean); None: the same statistic.
+    # Compare one statistic of ``greater`` with another of ``lesser`` (claim 5: USR's training
+    # mean entropy against PER's largest snapshot); None: the same statistic.
     lesser_statistic: str | None = None
 
+    def text(self) -> str:
+        return f"{self.greater.upper()} > {self.lesser.upper()}"
+
+
+@dataclass(frozen=True)
+class Level:
+    """``buffer``'s IQM of ``statistic`` above ``level`` (``above``) or below it."""
+
+    buffer: str
+    statistic: str
+    level: float
+    above: bool
+    word: str  # "solves", "fails"
+
+    def text(self) -> str:
+        return f"{self.buffer.upper()} {self.word} (IQM {'>' if self.above else '<'} {self.level:g})"
+
+
+@dataclass(frozen=True)
+class Closeness:
+    """``buffer``'s scores over ``reference``'s per-env mean: IQM within 1 +- ``margin``."""
+
+    buffer: str
+    reference: str
+    statistic: str
+    margin: float
+
+    def text(self) -> str:
+        return f"{self.buffer.upper()} within {self.margin:.0%} of {self.reference.upper()}"
+
+
+Test = Union[Comparison, Level, Closeness]
+
 
 @dataclass
-class ComparisonResult:
-    comparison: Comparison
-    mean_greater: float
-    mean_lesser: float
-    p_claimed: float  # p-value of the claimed direction
-    p_reverse: float  # p-value of the opposite direction
+class TestResult:
+    test: Test
+    estimate: Interval  # at LEVEL
+    refuting: Interval  # at 1 - (1 - LEVEL) / k
+    outcome: str  # "supports", "contradicts", "open"
     envs: list[str]
-
-
-@dataclass
-class ConditionResult:
-    text: str
-    holds: bool | None  # None: no run to decide it yet
-    detail: str
+    runs: int  # seeds per env in the score matrices
+    p_exact: float | None = None  # comparisons: the exact stratified permutation p-value
 
 
 @dataclass(frozen=True)
 class Claim:
-    number: int
+    number: str
     statement: str
     envs: tuple[str, ...] | None  # None: every env of the tree
     buffers: tuple[str, ...]
-    comparisons: tuple[Comparison, ...]
-    # Each takes {(env, buffer): [RunStats]} and the envs, returns its results.
-    conditions: tuple[Callable[[dict, list[str]], list[ConditionResult]], ...] = ()
-    reading: str = ""  # how the claim's words become the comparisons and conditions
+    tests: tuple[Test, ...]
+    reading: str = ""  # how the claim's words become the tests
+    scope: str = ""  # the protocol the verdict holds under
 
 
 @dataclass
@@ -187,179 +226,139 @@ class ClaimResult:
     envs: list[str]  # the claim's envs that the runs hold
     missing: list[str]  # "(env) (buffer) (k of n seeds finished)" for each incomplete cell of those envs
     not_run: list[str]  # the claim's envs with no run at all
-    comparisons: list[ComparisonResult] = field(default_factory=list)
-    conditions: list[ConditionResult] = field(default_factory=list)
+    tests: list[TestResult] = field(default_factory=list)
+    # (statistic, env, buffer) -> the IQM of that env's seeds (returns are not pooled across
+    # envs: their scales differ)
+    iqms: dict[tuple[str, str, str], Interval] = field(default_factory=dict)
 
 
-def _values(groups: dict, env: str, buffer: str, statistic: str) -> list[float]:
+def _by_seed(groups: dict, env: str, buffer: str, statistic: str) -> list[float]:
     get = STATISTICS[statistic].value
-    return [v for v in (get(r) for r in groups.get((env, buffer), [])) if v is not None]
+    rows = sorted(groups.get((env, buffer), []), key=lambda r: r.seed)
+    return [v for v in (get(r) for r in rows) if v is not None]
 
 
-def _majority(buffers: Sequence[str], solve: bool):
-    """Condition: a majority of each buffer's seeds has a late return above 0 (``solve``) or
-    not (fails), on every env of the claim."""
-
-    def check(groups: dict, envs: list[str]) -> list[ConditionResult]:
-        results = []
-        for buffer in buffers:
-            for env in envs:
-                values = _values(groups, env, buffer, "late_return")
-                positive = sum(v > 0 for v in values)
-                holds = 2 * (positive if solve else len(values) - positive) > len(values) if values else None
-                word = "solves" if solve else "fails"
-                results.append(
-                    ConditionResult(
-                        f"{buffer.upper()} {word} {env}",
-                        holds,
-                        f"{positive} of {len(values)} seeds with a late return above 0 "
-                        f"({', '.join(f'{v:.1f}' for v in values)})"
-                        if values
-                        else "no finished run yet",
-                    )
-                )
-        return results
-
-    return check
+def _matrix(groups: dict, envs: Sequence[str], buffer: str, statistic: str) -> tuple[np.ndarray, list[str]]:
+    """``(seeds, envs)`` scores over the envs where the buffer has runs, each env cut to the
+    smallest seed count among them (the lowest seeds), so the matrix is rectangular."""
+    columns = {e: _by_seed(groups, e, buffer, statistic) for e in envs}
+    used = [e for e in envs if columns[e]]
+    if not used:
+        return np.empty((0, 0)), []
+    runs = min(len(columns[e]) for e in used)
+    return np.array([columns[e][:runs] for e in used], dtype=float).T, used
 
 
-def _ter_worse_on_most(groups: dict, envs: list[str]) -> list[ConditionResult]:
-    worse = []
-    for env in envs:
-        ter = _values(groups, env, "ter", "late_return")
-        refs = [_values(groups, env, b, "late_return") for b in ("uer", "per")]
-        if ter and all(refs) and np.mean(ter) < min(np.mean(r) for r in refs):
-            worse.append(env)
-    return [
-        ConditionResult(
-            "TER's mean late return is below both UER's and PER's on most games",
-            2 * len(worse) > len(envs),
-            f"below both on {len(worse)} of {len(envs)} games ({', '.join(worse) or 'none'})",
-        )
-    ]
-
-
-def _close_to_uer_per(groups: dict, envs: list[str]) -> list[ConditionResult]:
-    results = []
-    for buffer in ("usr", "usar"):
-        close: list[str] = []
-        far: list[str] = []
-        for env in envs:
-            mine = _values(groups, env, buffer, "late_return")
-            refs = [_values(groups, env, b, "late_return") for b in ("uer", "per")]
-            if not mine or not all(refs):
-                continue
-            reference = float(np.mean([np.mean(r) for r in refs]))
-            gap = float(np.mean(mine)) - reference
-            if abs(gap) <= CLOSE_FRACTION * abs(reference):
-                close.append(f"{env} {gap:+.1f}")
-            else:
-                far.append(f"{env} {gap:+.1f} (not close)")
-        results.append(
-            ConditionResult(
-                f"{buffer.upper()}'s mean late return is within {CLOSE_FRACTION:.0%} of UER's and PER's on most games",
-                2 * len(close) > len(envs),
-                f"close on {len(close)} of {len(envs)} games; gap to the UER/PER mean: "
-                f"{'; '.join(close + far) or 'none'}",
-            )
-        )
-    return results
-
-
-def _per_near_uer(groups: dict, envs: list[str]) -> list[ConditionResult]:
-    gaps = []
-    for env in envs:
-        per, uer = (_values(groups, env, b, "entropy_training") for b in ("per", "uer"))
-        if per and uer:
-            gaps.append((env, float(np.mean(per) - np.mean(uer))))
-    holds = all(abs(g) <= ENTROPY_TOLERANCE for _, g in gaps) if gaps else None
-    return [
-        ConditionResult(
-            f"PER ≈ UER: mean training entropies within {ENTROPY_TOLERANCE} on every env",
-            holds,
-            "; ".join(f"{env}: PER − UER {g:+.3f}" for env, g in gaps) or "no runs",
-        )
-    ]
-
-
-def _per_below_usr_everywhere(groups: dict, envs: list[str]) -> list[ConditionResult]:
-    reached, details = [], []
-    for env in envs:
-        usr = _values(groups, env, "usr", "entropy_training")
-        per = _values(groups, env, "per", "entropy_max")
-        if not usr or not per:
-            continue
-        level = min(usr)
-        reached += [env] * sum(p >= level for p in per)
-        details.append(f"{env}: PER's largest {max(per):.3f}, USR's lowest training mean {level:.3f}")
-    return [
-        ConditionResult(
-            "no PER run's entropy, at any snapshot, reaches the training mean of any USR run of its env",
-            not reached if details else None,
-            "; ".join(details) or "no runs",
-        )
-    ]
+def _evaluate_test(test: Test, groups: dict, envs: list[str], k: int, reps: int) -> TestResult | None:
+    refuting_level = 1.0 - (1.0 - LEVEL) / k
+    if isinstance(test, Level):
+        x, used = _matrix(groups, envs, test.buffer, test.statistic)
+        if not used:
+            return None
+        estimate, refuting = (iqm_interval(x, level, reps=reps) for level in (LEVEL, refuting_level))
+        supports = estimate.above(test.level) if test.above else estimate.below(test.level)
+        contradicts = refuting.below(test.level) if test.above else refuting.above(test.level)
+        outcome = "supports" if supports else "contradicts" if contradicts else "open"
+        return TestResult(test, estimate, refuting, outcome, used, x.shape[0])
+    if isinstance(test, Comparison):
+        names = (test.greater, test.statistic), (test.lesser, test.lesser_statistic or test.statistic)
+    else:
+        names = (test.buffer, test.statistic), (test.reference, test.statistic)
+    (x, used_x), (y, used_y) = (_matrix(groups, envs, b, s) for b, s in names)
+    used = [e for e in used_x if e in used_y]
+    if not used:
+        return None
+    x, y = x[:, [used_x.index(e) for e in used]], y[:, [used_y.index(e) for e in used]]
+    runs = min(x.shape[0], y.shape[0])
+    if isinstance(test, Comparison):
+        estimate, refuting = (improvement_interval(x, y, level, reps=reps) for level in (LEVEL, refuting_level))
+        outcome = "supports" if estimate.above(0.5) else "contradicts" if refuting.below(0.5) else "open"
+        a = {e: _by_seed(groups, e, *names[0]) for e in used}
+        b = {e: _by_seed(groups, e, *names[1]) for e in used}
+        return TestResult(test, estimate, refuting, outcome, used, runs, stratified_p_value(a, b))
+    low, high = 1.0 - test.margin, 1.0 + test.margin
+    estimate, refuting = (ratio_interval(x, y, level, reps=reps) for level in (LEVEL, refuting_level))
+    outcome = "supports" if estimate.within(low, high) else "contradicts" if refuting.outside(low, high) else "open"
+    return TestResult(test, estimate, refuting, outcome, used, runs)
 
 
 def _pairs(greater: Sequence[str], lesser: Sequence[str], statistic: str) -> tuple[Comparison, ...]:
     return tuple(Comparison(above, below, statistic) for above in greater for below in lesser)
 
 
+_UNDER_CPU = "the cpu protocol: time-outs bootstrapped, a learner tuned on UER, 300k steps (lava-hard 500k)"
+_UNDER_MINATAR_CPU = "the cpu protocol: 250k frames, one update every 4 frames"
+
 CLAIMS = (
     Claim(
-        1,
+        "1",
         "UER and PER fail LavaCrossing hard while USR, USAR and TER solve it.",
         ("lava-hard",),
         ("uer", "per", "ter", "usr", "usar"),
-        _pairs(("usr", "usar", "ter"), ("uer", "per"), "late_return"),
-        (_majority(("usr", "usar", "ter"), solve=True), _majority(("uer", "per"), solve=False)),
-        "A run solves an env when its late return is above 0 (most evaluation episodes reach the "
-        "goal); a buffer solves it when a majority of its seeds do.",
+        tuple(Level(b, "late_return", SOLVED_RETURN, True, "solves") for b in ("usr", "usar", "ter"))
+        + tuple(Level(b, "late_return", SOLVED_RETURN, False, "fails") for b in ("uer", "per"))
+        + _pairs(("usr", "usar", "ter"), ("uer", "per"), "late_return"),
+        "A buffer solves an env when the IQM of its seeds' late returns is above 0 (most "
+        "evaluation episodes reach the goal) and fails it when the IQM is below 0; each of USR, "
+        "USAR and TER must also be above each of UER and PER.",
+        _UNDER_CPU,
     ),
     Claim(
-        2,
-        "TER learns fastest on MiniGrid, USR and USAR close behind.",
+        "2",
+        "TER is able to learn the fastest on LavaCrossing hard (thesis §5.4.1, Figure 5.3).",
+        ("lava-hard",),
+        ("uer", "per", "ter", "usr", "usar"),
+        _pairs(("ter",), ("usr", "usar", "uer", "per"), "auc"),
+        "Learning speed is the area under the evaluation curve (the average return over training).",
+        _UNDER_CPU,
+    ),
+    Claim(
+        "2b",
+        "TER learns fastest on every MiniGrid env, USR and USAR close behind (a wider reading of claim 2).",
         MINIGRID,
         ("uer", "per", "ter", "usr", "usar"),
         _pairs(("ter",), ("usr", "usar", "uer", "per"), "auc") + _pairs(("usr", "usar"), ("uer", "per"), "auc"),
-        (),
         "Learning speed is the area under the evaluation curve; 'close behind' is read as second "
-        "and third, ahead of UER and PER. Each comparison pools the three MiniGrid envs.",
+        "and third, ahead of UER and PER. Each test pools the three MiniGrid envs.",
+        _UNDER_CPU,
     ),
     Claim(
-        3,
+        "3",
         "On MinAtar, USR and USAR stay close to UER and PER while TER is worse on most games.",
         MINATAR,
         ("uer", "per", "ter", "usr", "usar"),
-        _pairs(("uer", "per"), ("ter",), "late_return"),
-        (_ter_worse_on_most, _close_to_uer_per),
-        f"'Close' is a mean late return within {CLOSE_FRACTION:.0%} of the mean of UER's and PER's; "
-        "'worse' is a mean below both of theirs. Each comparison pools the games.",
+        _pairs(("uer", "per"), ("ter",), "late_return")
+        + tuple(Closeness(b, r, "late_return", CLOSE_MARGIN) for b in ("usr", "usar") for r in ("uer", "per")),
+        f"'Worse' is P(UER > TER) and P(PER > TER) above 0.5 over the games; 'close' is an equivalence "
+        f"margin: the IQM of USR's (USAR's) late returns over UER's (PER's) mean, game by game, "
+        f"within 1 ± {CLOSE_MARGIN:g}. Each test pools the games.",
+        _UNDER_MINATAR_CPU,
     ),
     Claim(
-        4,
-        "During training, normalised state-sampling entropy orders USR > TER > PER ≈ UER on LavaCrossing.",
+        "4",
+        "During training, normalised state-sampling entropy orders USR > TER > PER and UER on "
+        "LavaCrossing, UER and PER being heavily skewed.",
         LAVA,
         ("uer", "per", "ter", "usr"),
         (Comparison("usr", "ter", "entropy_training"),) + _pairs(("ter",), ("per", "uer"), "entropy_training"),
-        (_per_near_uer,),
-        "Each run's entropy is its mean over the replay-counter snapshots of training; each "
-        "comparison pools both LavaCrossing envs.",
+        "Each run's entropy is its mean over the replay-counter snapshots of training; each test "
+        "pools both LavaCrossing envs. The thesis orders PER and UER only below TER, so they are "
+        "not compared with each other.",
+        _UNDER_CPU,
     ),
     Claim(
-        5,
+        "5",
         "PER never reaches near-uniform state sampling.",
         None,
         ("per", "usr"),
         (Comparison("usr", "per", "entropy_training", lesser_statistic="entropy_max"),),
-        (_per_below_usr_everywhere,),
         "'Near-uniform' is the level USR, which draws states uniformly, keeps during training: "
-        "PER's largest snapshot must stay below USR's training mean.",
+        "USR's training-mean entropy must be above PER's largest snapshot.",
     ),
 )
 
 
-def evaluate(claim: Claim, runs: Sequence[RunStats], seeds: int) -> ClaimResult | None:
+def evaluate(claim: Claim, runs: Sequence[RunStats], seeds: int, reps: int = REPS) -> ClaimResult | None:
     """The claim's verdict over ``runs``; None when the runs hold none of its envs."""
     present = sorted({r.env for r in runs})
     envs = [e for e in present if claim.envs is None or e in claim.envs]
@@ -378,84 +377,97 @@ def evaluate(claim: Claim, runs: Sequence[RunStats], seeds: int) -> ClaimResult 
     ]
     not_run = [e for e in claim.envs or () if e not in envs]
     result = ClaimResult(claim, "inconclusive", envs, missing, not_run)
-    for comparison in claim.comparisons:
-        lesser_statistic = comparison.lesser_statistic or comparison.statistic
-        a = {e: _values(groups, e, comparison.greater, comparison.statistic) for e in envs}
-        b = {e: _values(groups, e, comparison.lesser, lesser_statistic) for e in envs}
-        used = [e for e in envs if a[e] and b[e]]
-        if not used:
-            continue
-        result.comparisons.append(
-            ComparisonResult(
-                comparison,
-                float(np.mean([v for e in used for v in a[e]])),
-                float(np.mean([v for e in used for v in b[e]])),
-                stratified_p_value(a, b),
-                stratified_p_value(b, a),
-                used,
-            )
-        )
-    for condition in claim.conditions:
-        result.conditions += condition(groups, envs)
+    k = len(claim.tests)
+    for test in claim.tests:
+        evaluated = _evaluate_test(test, groups, envs, k, reps)
+        if evaluated is not None:
+            result.tests.append(evaluated)
+    statistics = sorted({s for t in claim.tests for s in _statistics_of(t)})
+    for statistic in statistics:
+        for env in envs:
+            for buffer in claim.buffers:
+                x, used = _matrix(groups, [env], buffer, statistic)
+                if used:
+                    result.iqms[(statistic, env, buffer)] = iqm_interval(x, LEVEL, reps=reps)
     if missing:
         return result
-    refuting_level = ALPHA / max(len(result.comparisons), 1)
-    refuted = any(c.p_reverse <= refuting_level for c in result.comparisons) or any(
-        c.holds is False for c in result.conditions
-    )
-    supported = all(c.p_claimed <= ALPHA for c in result.comparisons) and all(
-        c.holds is True for c in result.conditions
-    )
-    result.verdict = "not held" if refuted else "held" if supported else "inconclusive"
+    outcomes = [t.outcome for t in result.tests]
+    if "contradicts" in outcomes:
+        result.verdict = "not held"
+    elif len(outcomes) == k and all(o == "supports" for o in outcomes):
+        result.verdict = "held"
     return result
 
 
+def _statistics_of(test: Test) -> tuple[str, ...]:
+    if isinstance(test, Comparison) and test.lesser_statistic:
+        return (test.statistic, test.lesser_statistic)
+    return (test.statistic,)
+
+
 def claims_markdown(results: Sequence[ClaimResult]) -> str:
-    """claims.md: the rules in one paragraph, then per claim its verdict, its reading, the runs
-    still missing, a table of its comparisons and its conditions with their numbers."""
+    """claims.md: the rules in one paragraph, then per claim its verdict and scope, its reading,
+    the runs still missing, a table of its tests, and each buffer's IQM."""
     lines = [
-        "Generated by `replaycore report`. Each comparison is a one-sided exact permutation test "
-        f"(Mann-Whitney U summed over the envs, labels permuted within each env); alpha {ALPHA}. "
-        "Held: no run missing, every comparison p (claimed) <= alpha and every condition holds. "
-        "Not held: no run missing, and a condition fails or some p (reverse) <= alpha / k for k "
-        "comparisons. Inconclusive: otherwise.",
+        "Generated by `replaycore report`. Intervals are rliable's stratified-bootstrap percentile "
+        f"intervals ({REPS:,} resamples, seeded). A test supports its statement when its "
+        f"{LEVEL:.0%} interval lies on the statement's side (P(A > B) above 0.5; an IQM above or "
+        "below a level; a ratio inside an equivalence margin), and contradicts it when its "
+        f"interval at 1 - {1 - LEVEL:.2f}/k, for the claim's k tests, lies on the other side. Held: no "
+        "run missing and every test supports. Not held: no run missing and some test contradicts. "
+        "Inconclusive: otherwise. The exact permutation p-value of each comparison is shown, not used.",
         "",
     ]
     for r in results:
         c = r.claim
         scope = f"envs: {', '.join(r.envs)}" + (f"; not run: {', '.join(r.not_run)}" if r.not_run else "")
-        lines += [f"### Claim {c.number}: {c.statement}", "", f"**{r.verdict}** ({scope})", ""]
+        under = f", under {c.scope}" if c.scope and r.verdict != "inconclusive" else ""
+        lines += [f"### Claim {c.number}: {c.statement}", "", f"**{r.verdict}**{under} ({scope})", ""]
         if c.reading:
             lines += [c.reading, ""]
         if r.missing:
             lines += ["Runs missing: " + "; ".join(r.missing) + ".", ""]
-        if r.comparisons:
+        if r.tests:
+            k = len(c.tests)
             lines += [
-                "| claimed | statistic | mean | p (claimed) | p (reverse) | envs |",
-                "|---|---|---:|---:|---:|---|",
+                f"| test | statistic | estimate [{LEVEL:.0%}] | interval at {1 - (1 - LEVEL) / k:.4g} "
+                "| exact p | seeds | outcome |",
+                "|---|---|---:|---:|---:|---:|---|",
             ]
-            for x in r.comparisons:
-                k = x.comparison
-                statistic = STATISTICS[k.statistic].label
-                if k.lesser_statistic:
-                    statistic += f" vs {STATISTICS[k.lesser_statistic].label}"
+            for t in r.tests:
+                statistic = STATISTICS[t.test.statistic].label
+                if isinstance(t.test, Comparison):
+                    kind = "P(A > B)"
+                    if t.test.lesser_statistic:
+                        statistic += f" vs {STATISTICS[t.test.lesser_statistic].label}"
+                elif isinstance(t.test, Level):
+                    kind = "IQM"
+                else:
+                    kind = "IQM ratio"
+                p = "" if t.p_exact is None else f"{t.p_exact:.3f}"
                 lines.append(
-                    f"| {k.greater.upper()} > {k.lesser.upper()} | {statistic} | "
-                    f"{x.mean_greater:.3f} vs {x.mean_lesser:.3f} | {x.p_claimed:.3f} | {x.p_reverse:.3f} | "
-                    f"{', '.join(x.envs)} |"
+                    f"| {t.test.text()} | {kind} of {statistic} | {t.estimate.text()} | "
+                    f"[{t.refuting.low:.2f}, {t.refuting.high:.2f}] | {p} | {t.runs} | {t.outcome} |"
                 )
             lines.append("")
-        for condition in r.conditions:
-            state = {True: "holds", False: "fails", None: "open"}[condition.holds]
-            lines.append(f"- {state}: {condition.text}: {condition.detail}")
-        if r.conditions:
+        if r.iqms:
+            lines += ["IQM [95 %] of each env's seeds:", ""]
+            for statistic in dict.fromkeys(key[0] for key in r.iqms):
+                for env in r.envs:
+                    cells = [
+                        f"{buffer.upper()} {interval.text(3 if 'entropy' in statistic else 1)}"
+                        for (s, e, buffer), interval in r.iqms.items()
+                        if s == statistic and e == env
+                    ]
+                    if cells:
+                        lines.append(f"- {STATISTICS[statistic].axis_label}, {env}: " + "; ".join(cells))
             lines.append("")
     return "\n".join(lines)
 
 
-def evaluate_all(runs: Sequence[RunStats], seeds: int | None = None) -> list[ClaimResult]:
+def evaluate_all(runs: Sequence[RunStats], seeds: int | None = None, reps: int = REPS) -> list[ClaimResult]:
     """Every claim the runs' envs address. ``seeds`` None: the largest number of seeds any
     (env, buffer) of the runs has, so a tree's own design says when it is complete."""
     if seeds is None:
         seeds = max(Counter((r.env, r.buffer) for r in runs).values(), default=0)
-    return [r for r in (evaluate(claim, runs, seeds) for claim in CLAIMS) if r is not None]
+    return [r for r in (evaluate(claim, runs, seeds, reps) for claim in CLAIMS) if r is not None]

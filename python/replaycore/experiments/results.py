@@ -27,11 +27,12 @@ class Curve:
 
 
 def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{"config": {"lr": 1}}`` -> ``{"config.lr": 1}``; lists and scalars are leaves."""
+    """``{"config": {"lr": 1}}`` -> ``{"config.lr": 1}``; lists and scalars are leaves, and an
+    empty dict has no keys (so ``{}`` and an absent dict read alike)."""
     flat: dict[str, Any] = {}
     for key, value in values.items():
         name = f"{prefix}{key}"
-        if isinstance(value, dict) and value:
+        if isinstance(value, dict):
             flat.update(flatten(value, name + "."))
         else:
             flat[name] = value
