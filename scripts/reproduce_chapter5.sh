@@ -15,12 +15,13 @@ cd "$(dirname "$0")/.."
 WORKERS="${WORKERS:-2}"
 BUFFERS=uer,per,ter,usr,usar
 LAVA_HARD_STEPS=500000  # from the lava-hard pilots (docs/reproduction.md#lava-hard-pilots-and-horizon)
+MINIGRID_ENVS=simple-crossing,lava-easy,lava-hard
+MINATAR_GAMES=freeway,breakout,asterix,space-invaders,seaquest
 
-# One sweep over the three seeds: it runs seed-major (every (env, buffer) gets its first seed
-# before any gets its second, so a grid stopped half-way still covers every cell) and keeps
-# every worker busy from one seed to the next.
+# One sweep: seed-major (every (env, buffer) gets its first seed before any gets its second, so
+# a grid stopped half-way still covers every cell), every worker busy from one seed to the next.
 sweep() {
-  replaycore sweep --buffers "$BUFFERS" --seeds 0,1,2 --protocol cpu --workers "$WORKERS" "$@"
+  replaycore sweep --buffers "$BUFFERS" --seeds 0,1,2 --protocol "${PROTOCOL:-cpu}" --workers "$WORKERS" "$@"
 }
 
 phase_minigrid() {
@@ -31,15 +32,15 @@ phase_minigrid() {
 }
 
 phase_lava_hard() {
+  # The pilots first, then five seeds: claim 1, the thesis's central result, is decided here.
   replaycore sweep --envs lava-hard --buffers uer,usr --seeds 0, --protocol cpu --workers "$WORKERS" \
-      --steps "$LAVA_HARD_STEPS" --out results/minigrid   # the pilots first
-  sweep --envs lava-hard --steps "$LAVA_HARD_STEPS" --out results/minigrid
+      --steps "$LAVA_HARD_STEPS" --out results/minigrid
+  sweep --envs lava-hard --seeds 0,1,2,3,4 --steps "$LAVA_HARD_STEPS" --out results/minigrid
   replaycore collect results/minigrid --out results/minigrid
 }
 
 phase_minatar() {
-  # Three games with every seed first, so a grid stopped part-way has three complete games;
-  # then the other two.
+  # Three games with every seed first (claim 3 was first decided on them), then the other two.
   sweep --envs breakout,asterix,space-invaders --out results/minatar
   sweep --envs freeway,seaquest --out results/minatar
   replaycore collect results/minatar --out results/minatar
@@ -50,39 +51,52 @@ phase_ablation() {
   replaycore sweep --envs lava-hard --buffers uer,usr --seeds 1, --protocol cpu --workers "$WORKERS" \
       --steps "$LAVA_HARD_STEPS" --set timeout_is_terminal=true --out results/ablations/timeout-terminal
   replaycore collect results/ablations/timeout-terminal --out results/ablations/timeout-terminal
-  # PER as the TER code configures pfrl's PrioritizedReplayBuffer (eps 0.01, |TD error| clipped
-  # at 1, weights over the batch's largest), three seeds, on the three MinAtar games, then lava-hard.
-  local per_ter_code=(--set 'buffer_options={"per":{"eps":0.01}}' --set priority_error_max=1
-                      --set weight_normalization=batch --out results/ablations/per-ter-code)
-  BUFFERS=per sweep --envs breakout,asterix,space-invaders "${per_ter_code[@]}"
-  BUFFERS=per sweep --envs lava-hard --steps "$LAVA_HARD_STEPS" "${per_ter_code[@]}"
-  replaycore collect results/ablations/per-ter-code --out results/ablations/per-ter-code
+  # PER (and TER's PER half) as Schaul et al. configure it: eps 1e-6, no clipping, weights over
+  # the largest any live transition could get (the protocol cpu-schaul).
+  BUFFERS=per,ter PROTOCOL=cpu-schaul sweep --envs simple-crossing,lava-easy --out results/ablations/per-schaul
+  BUFFERS=per,ter PROTOCOL=cpu-schaul sweep --envs lava-hard --steps "$LAVA_HARD_STEPS" \
+      --out results/ablations/per-schaul
+  BUFFERS=per,ter PROTOCOL=cpu-schaul sweep --envs breakout,asterix,space-invaders --out results/ablations/per-schaul
+  replaycore collect results/ablations/per-schaul --out results/ablations/per-schaul
+  # The TER code's eps 0.01, clip at 1 and batch-normalised weights, but on the TD error in the
+  # scaled reward units (lava-hard's rewards x 0.01, so the clip is at 100 reward units).
+  BUFFERS=per PROTOCOL=cpu-schaul sweep --envs lava-hard --seeds 0,1 --steps "$LAVA_HARD_STEPS" \
+      --set 'buffer_options={"per":{"eps":0.01}}' --set priority_error_max=1 --set weight_normalization=batch \
+      --out results/ablations/per-clip-on-scaled-error
+  replaycore collect results/ablations/per-clip-on-scaled-error --out results/ablations/per-clip-on-scaled-error
 }
 
-# The MinAtar games the grid completes first; claim 3's verdict comes from these.
-MINATAR_FIRST=breakout,asterix,space-invaders
+# A report reads one tree: `merged_report OUT ENVS SOURCE...` copies, for each env, the runs
+# SOURCE/<env>/<buffer> that exist (a later source replaces an earlier one's buffer) into a
+# scratch tree, reports it to OUT, and removes it. Runs not there yet show as missing.
+merged_report() {
+  local out=$1 envs=$2 merged env source buffer
+  shift 2
+  merged=$(mktemp -d)
+  for env in ${envs//,/ }; do
+    mkdir -p "$merged/$env"
+    for source in "$@"; do
+      for buffer in "$source/$env"/*/; do
+        [ -d "$buffer" ] || continue
+        rm -rf "$merged/$env/$(basename "$buffer")"
+        cp -r "$buffer" "$merged/$env/"
+      done
+    done
+  done
+  replaycore report "$merged" --envs "$envs" --out "$out"
+  rm -rf "$merged"
+}
 
 phase_report() {
   replaycore report results/minigrid --out docs/figures/reproduction/minigrid
-  replaycore report results/minatar --envs "$MINATAR_FIRST" --out docs/figures/reproduction/minatar
-  replaycore report results/minatar --envs freeway,seaquest --out docs/figures/reproduction/minatar-freeway-seaquest
-  # Claim 3 again with the TER code's PER: the grid's other four buffers beside the ablation's
-  # PER runs, in a scratch tree, because a report reads one tree. Runs not there yet show as missing.
-  local merged game
-  merged=$(mktemp -d)
-  for game in ${MINATAR_FIRST//,/ }; do
-    mkdir -p "$merged/$game"
-    for source in results/minatar/$game/{uer,ter,usr,usar} results/ablations/per-ter-code/$game/per; do
-      if [ -d "$source" ]; then cp -r "$source" "$merged/$game/"; fi
-    done
-  done
-  replaycore report "$merged" --envs "$MINATAR_FIRST" --out docs/figures/reproduction/minatar-per-ter-code
-  rm -rf "$merged"
+  replaycore report results/minatar --out docs/figures/reproduction/minatar
+  # The Schaul-settings PER and TER beside the grid's UER, USR and USAR.
+  merged_report docs/figures/reproduction/per-schaul-minigrid "$MINIGRID_ENVS" results/minigrid results/ablations/per-schaul
+  merged_report docs/figures/reproduction/per-schaul-minatar breakout,asterix,space-invaders \
+      results/minatar results/ablations/per-schaul
   # The ablation's runs beside the grid's runs of the same buffers and seed.
   replaycore plot results/minigrid/lava-hard/uer/seed_1 results/minigrid/lava-hard/usr/seed_1 \
       results/ablations/timeout-terminal --threshold 300 --out docs/figures/reproduction/timeout-terminal
-  replaycore plot results/minatar/{breakout,asterix,space-invaders}/per results/minigrid/lava-hard/per \
-      results/ablations/per-ter-code --out docs/figures/reproduction/per-ter-code
 }
 
 phases=("$@")

@@ -27,7 +27,7 @@ def run(tmp_path, *phases, workers=None):
         "#!/usr/bin/env bash\n"
         f'printf "%q " "$@" >> {shlex.quote(str(log))}\necho >> {shlex.quote(str(log))}\n'
         'if [ "$1" = report ] && [ "${2:0:1}" = / ]; then\n'
-        f'  (cd "$2" && printf "%s\\n" */* && grep -l \'"weight_normalization": "batch"\' */per/*/config.json) > {shlex.quote(str(tree))}\n'
+        f'  (cd "$2" && printf "%s\\n" */* && grep -l \'"weight_normalization": "batch"\' */per/*/config.json || true) > {shlex.quote(str(tree))}\n'
         "fi\n"
     )
     fake.chmod(0o755)
@@ -52,84 +52,79 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
     done, calls = run(tmp_path, workers=3)
     assert done.returncode == 0, done.stderr
     sweeps = [c for c in calls if c[0] == "sweep"]
-    grid = [c for c in sweeps if "--set" not in c]
-    assert all(option(c, "--protocol") == "cpu" and option(c, "--workers") == "3" for c in sweeps)
-    # Every (env, buffer) of the grid is swept with the three seeds, into its results tree.
+    grid = [c for c in sweeps if "results/ablations" not in option(c, "--out")]
+    assert all(option(c, "--workers") == "3" for c in sweeps)
+    assert all(option(c, "--protocol") == "cpu" and "--set" not in c for c in grid)
+    # Every (env, buffer) of the grid is swept with three seeds (lava-hard five), into its tree.
     covered = {
-        (env, buffer, option(c, "--out"))
+        (env, buffer, option(c, "--out"), len(seeds(c)))
         for c in grid
-        if seeds(c) == [0, 1, 2]
         for env in option(c, "--envs").split(",")
         for buffer in option(c, "--buffers").split(",")
     }
-    for env in ("simple-crossing", "lava-easy", "lava-hard"):
-        assert {(env, b, "results/minigrid") for b in ("uer", "per", "ter", "usr", "usar")} <= covered
+    buffers = ("uer", "per", "ter", "usr", "usar")
+    for env in ("simple-crossing", "lava-easy"):
+        assert {(env, b, "results/minigrid", 3) for b in buffers} <= covered
+    assert {("lava-hard", b, "results/minigrid", 5) for b in buffers} <= covered
     for env in ("freeway", "breakout", "asterix", "space-invaders", "seaquest"):
-        assert {(env, b, "results/minatar") for b in ("uer", "per", "ter", "usr", "usar")} <= covered
+        assert {(env, b, "results/minatar", 3) for b in buffers} <= covered
     # lava-hard runs 500k steps, its pilots (UER and USR, seed 0) first.
     hard = [c for c in grid if "lava-hard" in option(c, "--envs")]
     assert all(option(c, "--steps") == "500000" for c in hard)
     assert option(hard[0], "--buffers") == "uer,usr" and seeds(hard[0]) == [0]
-    # The ablation: the TER code's time-out semantics on lava-hard, UER and USR, seed 1 (to set
-    # beside the grid's seed-1 runs), in a tree of its own.
+    # The time-out ablation: the TER code's semantics on lava-hard, UER and USR, seed 1 (beside
+    # the grid's seed-1 runs), in a tree of its own.
     (ablation,) = [c for c in sweeps if "timeout_is_terminal=true" in c]
     assert option(ablation, "--out") == "results/ablations/timeout-terminal"
     assert option(ablation, "--buffers") == "uer,usr" and seeds(ablation) == [1]
     assert option(ablation, "--steps") == "500000"
-    # PER as the TER code configures it, three seeds: the three MinAtar games and lava-hard.
-    per = [c for c in sweeps if option(c, "--out") == "results/ablations/per-ter-code"]
-    assert all(option(c, "--buffers") == "per" and seeds(c) == [0, 1, 2] for c in per)
-    for call in per:
-        settings = build_parser().parse_args(call).overrides
-        assert settings == ['buffer_options={"per":{"eps":0.01}}', "priority_error_max=1", "weight_normalization=batch"]
-    assert [option(c, "--envs") for c in per] == ["breakout,asterix,space-invaders", "lava-hard"]
-    assert option(per[1], "--steps") == "500000"
+    # Schaul et al.'s PER: PER and TER under cpu-schaul, on the three MiniGrid envs and the
+    # three first MinAtar games, with no other setting changed.
+    schaul = [c for c in sweeps if option(c, "--out") == "results/ablations/per-schaul"]
+    assert all(option(c, "--protocol") == "cpu-schaul" and "--set" not in c for c in schaul)
+    assert all(option(c, "--buffers") == "per,ter" and seeds(c) == [0, 1, 2] for c in schaul)
+    assert ",".join(option(c, "--envs") for c in schaul) == (
+        "simple-crossing,lava-easy,lava-hard,breakout,asterix,space-invaders"
+    )
+    (clip,) = [c for c in sweeps if option(c, "--out") == "results/ablations/per-clip-on-scaled-error"]
+    assert option(clip, "--protocol") == "cpu-schaul" and seeds(clip) == [0, 1]
+    assert build_parser().parse_args(clip).overrides == [
+        'buffer_options={"per":{"eps":0.01}}',
+        "priority_error_max=1",
+        "weight_normalization=batch",
+    ]
     collected = {c[1] for c in calls if c[0] == "collect"}
     assert collected == {
         "results/minigrid",
         "results/minatar",
         "results/ablations/timeout-terminal",
-        "results/ablations/per-ter-code",
+        "results/ablations/per-schaul",
+        "results/ablations/per-clip-on-scaled-error",
     }
     reports = [c for c in calls if c[0] == "report"]
-    assert [(c[1], option(c, "--out")) for c in reports[:3]] == [
+    assert [(c[1], option(c, "--out")) for c in reports[:2]] == [
         ("results/minigrid", "docs/figures/reproduction/minigrid"),
         ("results/minatar", "docs/figures/reproduction/minatar"),
-        ("results/minatar", "docs/figures/reproduction/minatar-freeway-seaquest"),
     ]
-    assert "--envs" not in reports[0]
-    assert option(reports[1], "--envs") == "breakout,asterix,space-invaders"
-    assert option(reports[2], "--envs") == "freeway,seaquest"
-    # Claim 3 with the TER code's PER reads a scratch tree, removed once the report is written.
-    merged = reports[3]
-    assert option(merged, "--envs") == "breakout,asterix,space-invaders"
-    assert option(merged, "--out") == "docs/figures/reproduction/minatar-per-ter-code"
-    assert not Path(merged[1]).exists()
-    listed = (tmp_path / "scratch_tree.txt").read_text().split()
+    # The Schaul ablation reads scratch trees (the grid's runs, its PER and TER replacing the
+    # grid's), removed once each report is written.
+    merged = reports[2:]
+    assert [option(c, "--out") for c in merged] == [
+        "docs/figures/reproduction/per-schaul-minigrid",
+        "docs/figures/reproduction/per-schaul-minatar",
+    ]
+    assert all(not Path(c[1]).exists() for c in merged)
+    listed = (tmp_path / "scratch_tree.txt").read_text().split()  # the last one: MinAtar's
     repo = SCRIPT.parents[1]
     for game in ("breakout", "asterix", "space-invaders"):
-        expected = {b for b in ("uer", "ter", "usr", "usar") if (repo / "results/minatar" / game / b).is_dir()}
-        if (repo / "results/ablations/per-ter-code" / game / "per").is_dir():
-            expected.add("per")
+        expected = {p.name for p in (repo / "results/minatar" / game).iterdir() if p.is_dir()}
+        expected |= {p.name for p in (repo / "results/ablations/per-schaul" / game).glob("*") if p.is_dir()}
         assert {
             entry.split("/")[1] for entry in listed if entry.startswith(f"{game}/") and entry.count("/") == 1
         } == expected
-    # Every PER run in it is the ablation's (the grid's PER configs carry no batch normalisation).
-    per_runs = {
-        str(p.relative_to(repo / "results/ablations/per-ter-code"))
-        for p in (repo / "results/ablations/per-ter-code").glob("*/per/*/config.json")
-        if p.parts[-4] in ("breakout", "asterix", "space-invaders")
-    }
-    assert {entry for entry in listed if entry.endswith("config.json")} == per_runs
-    plot, per_plot = [c for c in calls if c[0] == "plot"]
-    assert per_plot[1:6] == [
-        "results/minatar/breakout/per",
-        "results/minatar/asterix/per",
-        "results/minatar/space-invaders/per",
-        "results/minigrid/lava-hard/per",
-        "results/ablations/per-ter-code",
-    ]
-    assert option(per_plot, "--out") == "docs/figures/reproduction/per-ter-code"
+    # Its PER runs are the ablation's: none has batch-normalised weights.
+    assert not [entry for entry in listed if entry.endswith("config.json")]
+    (plot,) = [c for c in calls if c[0] == "plot"]
     assert plot[1:4] == [
         "results/minigrid/lava-hard/uer/seed_1",
         "results/minigrid/lava-hard/usr/seed_1",
@@ -141,7 +136,7 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
 
 def test_phases_run_alone_and_an_unknown_phase_is_refused(tmp_path):
     done, calls = run(tmp_path, "report")
-    assert done.returncode == 0 and [c[0] for c in calls] == ["report"] * 4 + ["plot", "plot"]
+    assert done.returncode == 0 and [c[0] for c in calls] == ["report"] * 4 + ["plot"]
     done, calls = run(tmp_path / "unknown", "lava")
     assert done.returncode == 2 and not calls
     assert "unknown phase 'lava'" in done.stderr
