@@ -222,3 +222,20 @@ def test_report_restricts_to_the_named_envs(sweep, tmp_path, capsys):
     assert main(["report", str(results), "--out", str(tmp_path / "bad"), "--envs", "umaze,breakout"]) == 2
     error = capsys.readouterr().err
     assert "envs:" in error and "got breakout" in error and "simple-crossing, umaze" in error
+
+
+def test_runs_name_the_code_they_ran_and_the_report_notes_several_versions(tmp_path):
+    from replaycore.experiments.report import code_note, code_of
+
+    old, clean, resumed = (tmp_path / name for name in ("old", "clean", "resumed"))
+    for run in (old, clean, resumed):
+        run.mkdir()
+    entry = {"from_step": 0, "replaycore": "0.1.0", "git_commit": "a" * 40, "git_clean": True}
+    (clean / "provenance.json").write_text(json.dumps([entry]))
+    later = {**entry, "from_step": 50_000, "git_commit": "b" * 40, "git_clean": False}
+    (resumed / "provenance.json").write_text(json.dumps([entry, later]))
+    assert code_of(old) == "unrecorded"
+    assert code_of(clean) == "aaaaaaaaaa"
+    assert code_of(resumed) == "aaaaaaaaaa then bbbbbbbbbb+changes"
+    assert code_note([clean]) == ""
+    assert code_note([old, clean, clean]).startswith("Runs from 2 code versions")

@@ -252,13 +252,40 @@ def summary_markdown(rows: Sequence[ReportRow]) -> str:
     return "\n".join(lines)
 
 
+def code_of(run: Path) -> str:
+    """The code a run ran, from its provenance.json: the short commit of each segment (with
+    "+changes" when the tree had uncommitted changes), joined by " then " when a resume ran
+    other code; "unrecorded" for runs older than provenance.json."""
+    path = run / "provenance.json"
+    if not path.exists():
+        return "unrecorded"
+    names: list[str] = []
+    for entry in json.loads(path.read_text()):
+        commit = entry.get("git_commit")
+        name = commit[:10] if commit else f"replaycore {entry.get('replaycore')}"
+        if commit and entry.get("git_clean") is False:
+            name += "+changes"
+        if not names or names[-1] != name:
+            names.append(name)
+    return " then ".join(names)
+
+
+def code_note(runs: Sequence[Path]) -> str:
+    """A paragraph naming the code versions of ``runs`` when there is more than one ("" if not)."""
+    by_code: dict[str, int] = Counter(code_of(run) for run in runs)
+    if len(by_code) <= 1:
+        return ""
+    parts = [f"{code} ({count} run{'s' if count > 1 else ''})" for code, count in sorted(by_code.items())]
+    return f"Runs from {len(by_code)} code versions (runs.md names each run's): {'; '.join(parts)}.\n\n"
+
+
 def runs_markdown(root: Path, threshold: float, envs: Collection[str] | None = None) -> str:
     """One row per run under ``root`` (of ``envs`` only, when given): its own evaluations, not
-    a mean over seeds."""
+    a mean over seeds, and the code it ran."""
     lines = [
         "| env | buffer | seed | steps | final eval return | best eval return (step) | "
-        f"first eval >= {threshold:g} | final training return (last 100 episodes) | CPU seconds |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"first eval >= {threshold:g} | final training return (last 100 episodes) | CPU seconds | code |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     runs = []
     for metrics in Path(root).rglob("metrics.csv"):
@@ -272,8 +299,18 @@ def runs_markdown(root: Path, threshold: float, envs: Collection[str] | None = N
         speed = metrics.parent / "speed.json"
         cpu = json.loads(speed.read_text()).get("cpu_seconds") if speed.exists() else None
         if rows:
-            runs.append((info["env"], _buffer_rank(info["buffer"]), int(info["seed"]), info["buffer"], rows, cpu))
-    for env, _, seed, buffer, rows, cpu in sorted(runs, key=lambda run: run[:3]):
+            runs.append(
+                (
+                    info["env"],
+                    _buffer_rank(info["buffer"]),
+                    int(info["seed"]),
+                    info["buffer"],
+                    rows,
+                    cpu,
+                    metrics.parent,
+                )
+            )
+    for env, _, seed, buffer, rows, cpu, run in sorted(runs, key=lambda run: run[:3]):
         best = max(rows, key=lambda r: float(r["eval_return"]))
         first = next((int(r["step"]) for r in rows if float(r["eval_return"]) >= threshold), None)
         train = rows[-1].get("train_return_mean") or ""
@@ -282,7 +319,7 @@ def runs_markdown(root: Path, threshold: float, envs: Collection[str] | None = N
         lines.append(
             f"| {env} | {buffer} | {seed} | {int(rows[-1]['step']):,} | {float(rows[-1]['eval_return']):.1f} | "
             f"{float(best['eval_return']):.1f} ({int(best['step']):,}) | {first_text} | {train_text} | "
-            f"{'–' if cpu is None else f'{cpu:,.0f}'} |"
+            f"{'–' if cpu is None else f'{cpu:,.0f}'} | {code_of(run)} |"
         )
     # CPU time: the process time of each run's training loop (evaluations and checkpoints
     # included; the steps redone after an interruption are not).
@@ -344,7 +381,7 @@ def write_report(
             f"results: expected one setting per environment and buffer (only the seed differing), found "
             f"runs that differ in {'; '.join(ambiguous)}; report each setting from its own directory"
         )
-    settings_note = _settings_note(bands)
+    settings_note = _settings_note(bands) + code_note(sorted({c.run_dir for c in curves if c.run_dir is not None}))
     # The note names the settings, so the figures label each band by its buffer alone.
     bands = [replace(b, variant="") for b in bands]
     series = [s for s in load_sampling(results) if envs is None or s.env in envs]

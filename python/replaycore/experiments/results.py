@@ -24,6 +24,7 @@ class Curve:
     # Everything config.json says except env, buffer and seed, flattened to "a.b" keys: runs
     # whose settings are equal differ only in the seed and are averaged together.
     settings: dict[str, Any] = field(default_factory=dict)
+    run_dir: Path | None = None  # where the run's files are (None: built in memory)
 
 
 def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -57,7 +58,14 @@ def load_curves(root: str | Path) -> list[Curve]:
         settings = flatten({k: v for k, v in info.items() if k not in ("env", "buffer", "seed")})
         curves.append(
             Curve(
-                info["env"], info["buffer"], int(info["seed"]), steps, returns, (run / "done.json").exists(), settings
+                info["env"],
+                info["buffer"],
+                int(info["seed"]),
+                steps,
+                returns,
+                (run / "done.json").exists(),
+                settings,
+                run,
             )
         )
     return curves
