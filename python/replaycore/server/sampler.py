@@ -108,7 +108,7 @@ class Sampler:
                 break
             except Exception as error:  # noqa: BLE001
                 if not connection.is_dead(error):
-                    self._requests.clear()
+                    self._cancel_requests()
                     raise
                 connection.wait_for_server(
                     self._actor, self._server.restartable, self._reconnect_timeout, "sampler", error
