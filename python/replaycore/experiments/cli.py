@@ -89,6 +89,14 @@ def register(subparsers) -> None:
     train.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
     train.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     train.add_argument("--fresh", action="store_true", help="ignore a checkpoint in --out and start again")
+    train.add_argument(
+        "--actors",
+        type=positive_int,
+        default=None,
+        metavar="K",
+        help="Ape-X-style actor-learner run on the replay server: K actor processes and one learner "
+        "(needs the ray extra; docs/guide/server.md); no resume",
+    )
     train.set_defaults(run=run_train)
     requires_extra(train, "torch")
 
@@ -273,6 +281,13 @@ def run_train(args: argparse.Namespace) -> int:
     except (ValueError, TypeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    if getattr(args, "actors", None) is not None:
+        try:
+            from replaycore.server.actor_learner import run_train_actors
+        except ImportError as error:
+            print(f"error: --actors: {error}", file=sys.stderr)
+            return 2
+        return run_train_actors(args, config)
     if args.fresh and args.out.exists():
         for name in ("checkpoint", "done.json", "config.json"):
             path = args.out / name

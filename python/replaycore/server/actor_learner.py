@@ -37,7 +37,7 @@ from replaycore.server.server import ReplayServer
 
 import ray
 
-__all__ = ["epsilon_ladder", "train_actor_learner"]
+__all__ = ["epsilon_ladder", "run_train_actors", "train_actor_learner"]
 
 # Stream tags of derived seeds: those of replaycore.dqn.trainer (torch, buffer, env, eval) and the actors'.
 _TORCH, _ACTIONS, _BUFFER, _ENV, _EVAL, _ACTOR = range(6)
@@ -388,3 +388,20 @@ def train_actor_learner(
         ray.kill(handle)
     ray.kill(store)
     return summary
+
+
+def run_train_actors(args: Any, config: Any) -> int:
+    """``replaycore train --actors K``: the command line's checked arguments and config."""
+    summary = train_actor_learner(
+        args.env,
+        args.buffer,
+        config,
+        out_dir=args.out,
+        actors=args.actors,
+        seed=args.seed,
+        device=args.device,
+        progress=not args.no_progress,
+    )
+    keys = ("steps", "updates", "final_eval_return", "wall_s", "steps_per_second", "samples_per_insert")
+    print(json.dumps({"out_dir": str(args.out), **{k: summary[k] for k in keys}}))
+    return 0
