@@ -239,3 +239,33 @@ def test_runs_name_the_code_they_ran_and_the_report_notes_several_versions(tmp_p
     assert code_of(resumed) == "aaaaaaaaaa then bbbbbbbbbb+changes"
     assert code_note([clean]) == ""
     assert code_note([old, clean, clean]).startswith("Runs from 2 code versions")
+
+
+def test_buffers_with_priorities_are_named_by_their_per_settings(tmp_path):
+    import numpy as np
+
+    from replaycore.experiments.plots import plot_buffer_panels
+    from replaycore.experiments.protocols import config_for
+    from replaycore.experiments.report import buffer_names
+    from replaycore.experiments.results import Curve, flatten, seed_bands
+
+    def curve(buffer, protocol, seed=0):
+        config = config_for(protocol, "breakout", buffer).to_dict()
+        own = config["buffer_options"].get(buffer)
+        config["buffer_options"] = {buffer: own} if own else {}  # as a run's description reads
+        steps = np.array([10_000, 20_000])
+        settings = flatten({"config": config, "protocol": protocol})
+        return Curve("breakout", buffer, seed, steps, steps / 1e4 + seed, True, settings)
+
+    curves = [curve("uer", "cpu"), curve("per", "cpu"), curve("ter", "cpu-schaul"), curve("usr", "cpu")]
+    assert buffer_names(curves) == {
+        "uer": "UER",
+        "per": "PER (TER code)",
+        "ter": "TER (Schaul et al.)",
+        "usr": "USR",
+    }
+    bands = seed_bands(curves + [curve("uer", "cpu", seed=1)])
+    path = plot_buffer_panels(bands, tmp_path / "curves.png", names=buffer_names(curves))
+    assert path.stat().st_size > 0
+    with pytest.raises(ValueError, match="one band per buffer of one environment"):
+        plot_buffer_panels(bands + bands[:1], tmp_path / "twice.png")

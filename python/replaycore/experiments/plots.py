@@ -1,6 +1,13 @@
-"""Learning curves in the style of the thesis's Figures 5.1-5.8: the mean evaluation return
-over seeds with a min-max band, one line per buffer (and per variant of the settings, when an
-environment holds runs of several), one panel per environment."""
+"""Learning curves.
+
+- :func:`plot_bands`, in the style of the thesis's Figures 5.1-5.8: the mean evaluation return
+  over seeds with a min-max band, one line per buffer (and per variant of the settings, when an
+  environment holds runs of several), one panel per environment (``replaycore plot``);
+- :func:`plot_buffer_panels`: one environment, one panel per buffer on a shared axis, each
+  seed's curve drawn thin and their mean bold, with a reference buffer's mean (UER's) in every
+  other panel (``replaycore report``): curves of five buffers over 3-5 seeds that span the
+  whole return range stay readable where overlapping bands do not.
+"""
 
 from __future__ import annotations
 
@@ -22,6 +29,68 @@ COLORS = {
     "usar": "tab:purple",
     "psr": "tab:brown",
 }
+
+
+def format_steps(axis) -> None:
+    """Environment steps on ``axis``'s x axis as 250k / 1.5M, at most five ticks, so the labels
+    stay apart however few or many evaluations a curve has."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    def name(value: float, _position: int) -> str:
+        if abs(value) >= 1e6:
+            return f"{value / 1e6:g}M"
+        return f"{value / 1e3:g}k" if abs(value) >= 1e3 else f"{value:g}"
+
+    axis.xaxis.set_major_locator(MaxNLocator(nbins=5, integer=True))
+    axis.xaxis.set_major_formatter(FuncFormatter(name))
+
+
+def plot_buffer_panels(
+    bands: Sequence[SeedBand],
+    path: str | Path,
+    *,
+    names: dict[str, str] | None = None,
+    reference: str = "uer",
+    title: str | None = None,
+) -> Path:
+    """One env's bands, a panel per buffer (in the registry's order) on one y axis: each seed
+    thin, the mean over seeds bold, and ``reference``'s mean dashed grey in the other panels.
+    ``names`` maps a buffer to its panel title (default: the buffer's name in capitals)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bands = sorted(bands, key=lambda b: _buffer_rank(b.buffer))
+    if not bands:
+        raise ValueError("no curves to plot: no run directory with metrics.csv was found")
+    if len({b.env for b in bands}) > 1 or len({b.buffer for b in bands}) < len(bands):
+        raise ValueError("bands: expected one band per buffer of one environment")
+    names = names or {}
+    baseline = next((b for b in bands if b.buffer == reference), None)
+    figure, axes = plt.subplots(1, len(bands), figsize=(2.9 * len(bands), 3.2), sharey=True, squeeze=False)
+    for panel, band in zip(axes[0], bands):
+        color = COLORS.get(band.buffer)
+        marker = "o" if len(band.steps) == 1 else None
+        if baseline is not None and band is not baseline:
+            name = names.get(reference, reference.upper())
+            panel.plot(baseline.steps, baseline.mean, color="grey", linestyle="--", linewidth=1.2, label=f"{name} mean")
+        for seed_returns in band.per_seed if band.per_seed is not None else ():
+            panel.plot(band.steps, seed_returns, color=color, linewidth=0.7, alpha=0.45, marker=marker)
+        panel.plot(band.steps, band.mean, color=color, linewidth=2.0, marker=marker, label="mean")
+        seeds = len(band.seeds)
+        panel.set_title(f"{names.get(band.buffer, band.buffer.upper())} ({seeds} seed{'s' if seeds > 1 else ''})")
+        panel.set_xlabel("environment steps")
+        format_steps(panel)
+        panel.grid(alpha=0.3)
+        panel.legend(fontsize="x-small", loc="lower right")
+    axes[0][0].set_ylabel("evaluation return")
+    figure.suptitle(title or bands[0].env, fontsize="medium")
+    figure.tight_layout()
+    path = Path(path)
+    figure.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(figure)
+    return path
 
 
 def plot_bands(bands: Sequence[SeedBand], path: str | Path, *, title: str | None = None) -> Path:
@@ -63,6 +132,7 @@ def plot_bands(bands: Sequence[SeedBand], path: str | Path, *, title: str | None
             panel.fill_between(band.steps, band.low, band.high, color=color, alpha=0.2, linewidth=0)
         panel.set_title(env)
         panel.set_xlabel("environment steps")
+        format_steps(panel)
         panel.set_ylabel("mean evaluation return")
         panel.grid(alpha=0.3)
         if wrapped:  # long labels go under the panel, where they cover no curve

@@ -47,6 +47,21 @@ PRIORITY_SETTINGS: dict[str, dict[str, Any]] = {
 }
 
 
+# How figures and tables name each row.
+PRIORITY_SETTINGS_NAMES = {"ter-code": "TER code", "schaul": "Schaul et al."}
+
+
+def priority_settings_of(buffer: str, config: TrainConfig) -> str | None:
+    """The ``PRIORITY_SETTINGS`` row ``config`` runs ``buffer``'s priorities with; None for a
+    buffer without priorities or settings that match no row."""
+    if not keeps_priorities(buffer):
+        return None
+    for name in PRIORITY_SETTINGS:
+        if with_priority_settings(config, buffer, name) == config:
+            return name
+    return None
+
+
 def with_priority_settings(config: TrainConfig, buffer: str, settings: str) -> TrainConfig:
     """``config`` with the ``PRIORITY_SETTINGS`` row ``settings`` for ``buffer``; a buffer
     without priorities gets ``config`` unchanged."""

@@ -3,7 +3,9 @@
 
 For each environment under RESULTS it writes to OUT:
 
-- ``curves_<env>.png``: mean evaluation return over seeds with a min-max band (Figs 5.1-5.8);
+- ``curves_<env>.png``: the evaluation return of every seed and their mean, one panel per
+  buffer with UER's mean in each (Figs 5.1-5.8, one buffer at a time); buffers with priorities
+  are named by their PER settings ("PER (TER code)");
 - ``sampling_<env>.png``: the normalised entropy of the state-sampling distribution during
   training (each replay-counter snapshot), and the share of samples taken by the 10 % most
   replayed states, mean over seeds with a min-max band;
@@ -38,8 +40,10 @@ import numpy as np
 
 from replaycore.dqn.config import complete_run_info
 from replaycore.experiments.claims import STATISTICS, RunStats, claims_markdown, evaluate_all, run_stats
-from replaycore.experiments.plots import COLORS, plot_bands
-from replaycore.experiments.results import SeedBand, align, load_curves, seed_bands
+from replaycore.dqn.config import TrainConfig
+from replaycore.experiments.plots import COLORS, format_steps, plot_buffer_panels
+from replaycore.experiments.protocols import PRIORITY_SETTINGS_NAMES, priority_settings_of
+from replaycore.experiments.results import Curve, SeedBand, align, load_curves, seed_bands, unflatten
 from replaycore.experiments.summary import LAST_EVALUATIONS, SummaryRow, _buffer_rank, late_return, summarize
 
 
@@ -105,8 +109,9 @@ def _pyplot():
     return plt
 
 
-def plot_sampling(series: Sequence[SamplingSeries], env: str, path: Path) -> Path:
-    """Normalised state entropy and top-decile share during training, one line per buffer."""
+def plot_sampling(series: Sequence[SamplingSeries], env: str, path: Path, names: dict[str, str] | None = None) -> Path:
+    """Normalised state entropy and top-decile share during training, one line per buffer
+    (``names``: a buffer's legend name, by default its name in capitals)."""
     plt = _pyplot()
     figure, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     groups = _grouped([s for s in series if s.env == env])
@@ -119,7 +124,7 @@ def plot_sampling(series: Sequence[SamplingSeries], env: str, path: Path) -> Pat
                 table.mean(0),
                 color=color,
                 marker=".",
-                label=f"{buffer.upper()} ({len(members)} seed{'s' if len(members) > 1 else ''})",
+                label=f"{(names or {}).get(buffer, buffer.upper())} ({len(members)} seed{'s' if len(members) > 1 else ''})",
             )
             axis.fill_between(steps, table.min(0), table.max(0), color=color, alpha=0.2, linewidth=0)
     axes[0].set_ylabel("normalised state entropy H / log n")
@@ -127,16 +132,19 @@ def plot_sampling(series: Sequence[SamplingSeries], env: str, path: Path) -> Pat
     axes[1].axhline(0.1, color="grey", linewidth=0.8, linestyle=":")  # uniform over states
     for axis in axes:
         axis.set_xlabel("environment steps")
+        format_steps(axis)
         axis.grid(alpha=0.3)
-        axis.legend(fontsize="small")
-    figure.suptitle(f"{env}: state-sampling distribution during training")
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    # One legend for both panels, under them, where it covers no curve.
+    handles, labels = axes[0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize="small", bbox_to_anchor=(0.5, -0.02))
+    figure.suptitle(f"{env}: state-sampling distribution during training (mean over seeds, min-max band)")
+    figure.tight_layout(rect=(0, 0.08, 1, 1))
+    figure.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(figure)
     return path
 
 
-def plot_sorted(series: Sequence[SamplingSeries], env: str, path: Path) -> Path:
+def plot_sorted(series: Sequence[SamplingSeries], env: str, path: Path, names: dict[str, str] | None = None) -> Path:
     """Final sorted state replay counts (most replayed first), the lowest seed of each buffer."""
     plt = _pyplot()
     figure, axis = plt.subplots(figsize=(6, 3.6))
@@ -149,7 +157,7 @@ def plot_sorted(series: Sequence[SamplingSeries], env: str, path: Path) -> Path:
             np.arange(counts.size) / max(counts.size - 1, 1),
             np.maximum(counts, 0.5),
             color=COLORS.get(buffer),
-            label=f"{buffer.upper()} (seed {run.seed}, {counts.size} states)",
+            label=f"{(names or {}).get(buffer, buffer.upper())} (seed {run.seed}, {counts.size} states)",
         )
     axis.set_yscale("log")
     axis.set_xlabel("state rank / number of live states (most replayed first)")
@@ -329,6 +337,23 @@ def runs_markdown(root: Path, threshold: float, envs: Collection[str] | None = N
     return "\n".join(lines) + "\n"
 
 
+def buffer_names(curves: Sequence[Curve]) -> dict[str, str]:
+    """Figure names of the buffers of one env's runs: "PER (TER code)", "TER (Schaul et al.)"
+    for the buffers with priorities (their PER settings), the buffer's name otherwise."""
+    names = {}
+    for curve in curves:
+        name = curve.buffer.upper()
+        config = {k.removeprefix("config."): v for k, v in curve.settings.items() if k.startswith("config.")}
+        try:
+            settings = priority_settings_of(curve.buffer, TrainConfig.from_dict(unflatten(config)))
+        except (TypeError, ValueError, KeyError):  # not a TrainConfig this version reads
+            settings = None
+        if settings is not None:
+            name += f" ({PRIORITY_SETTINGS_NAMES[settings]})"
+        names[curve.buffer] = name
+    return names
+
+
 def _settings_note(bands: Sequence[SeedBand]) -> str:
     """A paragraph naming the settings that differ between the buffers of an env ("" if none)."""
     buffers: dict[tuple[str, str], list[str]] = defaultdict(list)  # (env, variant) -> buffers
@@ -388,10 +413,12 @@ def write_report(
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for env in sorted({b.env for b in bands}):
-        written.append(plot_bands([b for b in bands if b.env == env], out / f"curves_{env}.{fmt}"))
+        names = buffer_names([c for c in curves if c.env == env])
+        env_bands = [b for b in bands if b.env == env]
+        written.append(plot_buffer_panels(env_bands, out / f"curves_{env}.{fmt}", names=names))
         if any(s.env == env for s in series):
-            written.append(plot_sampling(series, env, out / f"sampling_{env}.{fmt}"))
-            written.append(plot_sorted(series, env, out / f"sorted_{env}.{fmt}"))
+            written.append(plot_sampling(series, env, out / f"sampling_{env}.{fmt}", names))
+            written.append(plot_sorted(series, env, out / f"sorted_{env}.{fmt}", names))
     rows = report_rows(summarize(bands, threshold), bands, series)
     with open(out / "summary.csv", "w", newline="") as handle:
         writer = csv.writer(handle)

@@ -40,6 +40,18 @@ def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
+def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
+    """The inverse of :func:`flatten`: ``{"a.b": 1}`` -> ``{"a": {"b": 1}}``."""
+    nested: dict[str, Any] = {}
+    for key, value in flat.items():
+        *parents, leaf = key.split(".")
+        node = nested
+        for parent in parents:
+            node = node.setdefault(parent, {})
+        node[leaf] = value
+    return nested
+
+
 def load_curves(root: str | Path) -> list[Curve]:
     """Every run directory under ``root`` (any depth) holding config.json and metrics.csv."""
     curves = []
@@ -85,6 +97,7 @@ class SeedBand:
     high: np.ndarray  # maximum over seeds
     # "key=value" settings that tell this band from others of the same env ("" when none do).
     variant: str = ""
+    per_seed: np.ndarray | None = None  # (seeds, steps): each seed's returns, in ``seeds`` order
 
     @property
     def label(self) -> str:
@@ -119,6 +132,7 @@ def seed_bands(curves: list[Curve]) -> list[SeedBand]:
         differing[env] = [k for k in keys if len({json.dumps(v.get(k), default=str) for v in variants}) > 1]
     bands = []
     for (env, buffer, _), members in sorted(groups.items()):
+        members = sorted(members, key=lambda c: c.seed)
         common, table = align([c.steps for c in members], [c.returns for c in members])
         if len(common) == 0:
             continue
@@ -134,6 +148,7 @@ def seed_bands(curves: list[Curve]) -> list[SeedBand]:
                 table.min(0),
                 table.max(0),
                 variant,
+                table,
             )
         )
     return bands
