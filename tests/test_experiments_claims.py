@@ -182,3 +182,12 @@ def test_claim_3_reads_closeness_as_an_equivalence_margin_and_ters_shortfall():
     ]
     result = evaluate(CLAIM["3"], spread, 3, REPS)
     assert outcomes(result)["USR within 25% of UER"] == "open" and result.verdict == "inconclusive"
+
+
+def test_each_env_needs_the_seeds_its_own_buffers_have():
+    rows = lava_hard([-300] * 5, [-310] * 5, [250] * 5, [300] * 5, [200] * 4)  # USAR: 4 of 5
+    for buffer in ("uer", "per", "ter", "usr", "usar"):
+        rows += runs("lava-easy", buffer, [1.0, 2.0, 3.0])
+    by_number = {r.claim.number: r for r in evaluate_all(rows, reps=REPS)}
+    assert by_number["1"].missing == ["lava-hard usar (4 of 5 seeds finished)"]
+    assert by_number["2b"].missing == ["lava-hard usar (4 of 5 seeds finished)"]  # lava-easy's 3 are complete

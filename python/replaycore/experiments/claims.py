@@ -358,8 +358,11 @@ CLAIMS = (
 )
 
 
-def evaluate(claim: Claim, runs: Sequence[RunStats], seeds: int, reps: int = REPS) -> ClaimResult | None:
-    """The claim's verdict over ``runs``; None when the runs hold none of its envs."""
+def evaluate(
+    claim: Claim, runs: Sequence[RunStats], seeds: int | Mapping[str, int], reps: int = REPS
+) -> ClaimResult | None:
+    """The claim's verdict over ``runs``; None when the runs hold none of its envs. ``seeds``:
+    the finished runs each (env, buffer) needs, one number or one per env."""
     present = sorted({r.env for r in runs})
     envs = [e for e in present if claim.envs is None or e in claim.envs]
     if not envs:
@@ -369,11 +372,12 @@ def evaluate(claim: Claim, runs: Sequence[RunStats], seeds: int, reps: int = REP
         groups[(r.env, r.buffer)].append(r)
     # Completeness is judged on the claim's envs that the tree holds; the others are listed as
     # not run (a MinAtar tree of three games gives claim 3 a verdict on those three).
+    needed = {env: seeds if isinstance(seeds, int) else seeds.get(env, 0) for env in envs}
     missing = [
-        f"{env} {buffer} ({len(groups.get((env, buffer), []))} of {seeds} seeds finished)"
+        f"{env} {buffer} ({len(groups.get((env, buffer), []))} of {needed[env]} seeds finished)"
         for env in envs
         for buffer in claim.buffers
-        if len(groups.get((env, buffer), [])) < seeds
+        if len(groups.get((env, buffer), [])) < needed[env]
     ]
     not_run = [e for e in claim.envs or () if e not in envs]
     result = ClaimResult(claim, "inconclusive", envs, missing, not_run)
@@ -466,8 +470,11 @@ def claims_markdown(results: Sequence[ClaimResult]) -> str:
 
 
 def evaluate_all(runs: Sequence[RunStats], seeds: int | None = None, reps: int = REPS) -> list[ClaimResult]:
-    """Every claim the runs' envs address. ``seeds`` None: the largest number of seeds any
-    (env, buffer) of the runs has, so a tree's own design says when it is complete."""
-    if seeds is None:
-        seeds = max(Counter((r.env, r.buffer) for r in runs).values(), default=0)
-    return [r for r in (evaluate(claim, runs, seeds, reps) for claim in CLAIMS) if r is not None]
+    """Every claim the runs' envs address. ``seeds`` None: per env, the largest number of seeds
+    any buffer of the runs has there (lava-hard 5, the others 3), so a tree's own design says
+    when it is complete."""
+    per_env: dict[str, int] = {}
+    for (env, _), count in Counter((r.env, r.buffer) for r in runs).items():
+        per_env[env] = max(per_env.get(env, 0), count)
+    needed: int | dict[str, int] = per_env if seeds is None else seeds
+    return [r for r in (evaluate(claim, runs, needed, reps) for claim in CLAIMS) if r is not None]
