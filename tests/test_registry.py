@@ -67,10 +67,14 @@ def test_track_states_false_is_refused_by_the_state_samplers_in_python_words(nam
 def test_an_option_the_buffer_does_not_take_names_the_buffers_that_take_it():
     with pytest.raises(TypeError) as raised:
         rc.make_buffer("uer", capacity=4, obs_shape=(2,), alpha=0.5)
-    assert str(raised.value) == "alpha: uer (UniformReplay) takes no option 'alpha'; alpha is an option of per, ter, psr"
+    assert (
+        str(raised.value) == "alpha: uer (UniformReplay) takes no option 'alpha'; alpha is an option of per, ter, psr"
+    )
     with pytest.raises(TypeError, match=r"^mix_ratio: usr \(UniformStateReplay\) .* mix_ratio is an option of ter$"):
         rc.make_buffer("usr", capacity=4, obs_shape=(2,), mix_ratio=0.5)
-    with pytest.raises(TypeError, match=r"^alpah: per \(PrioritizedReplay\) takes no option 'alpah'; expected some of "):
+    with pytest.raises(
+        TypeError, match=r"^alpah: per \(PrioritizedReplay\) takes no option 'alpah'; expected some of "
+    ):
         rc.make_buffer("per", capacity=4, obs_shape=(2,), alpah=0.5)
     # every option a buffer takes is accepted
     for cls in rc.BUFFERS.values():

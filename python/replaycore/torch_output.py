@@ -74,9 +74,13 @@ def resolve_device(device: Any = None, *, label: str | None = None) -> torch.dev
         try:
             target = torch.device(device)
         except RuntimeError:  # torch lists every device type it knows, over several lines
-            raise ValueError(f"{label}: expected 'cpu', 'cuda', 'cuda:N' or another torch device such as 'mps'") from None
+            raise ValueError(
+                f"{label}: expected 'cpu', 'cuda', 'cuda:N' or another torch device such as 'mps'"
+            ) from None
     else:
-        raise TypeError(f"device: expected a torch.device, a string such as 'cuda' or None, got {type(device).__name__}")
+        raise TypeError(
+            f"device: expected a torch.device, a string such as 'cuda' or None, got {type(device).__name__}"
+        )
     if target.type == "cuda":
         available = torch.cuda.device_count() if torch.cuda.is_available() else 0
         if available == 0:

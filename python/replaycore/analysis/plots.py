@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -143,7 +143,7 @@ def propagation_figure(study: "EnvStudy"):
     count = len(study.results)
     for i, result in enumerate(study.results):
         marker, line = LINE_STYLES[i % len(LINE_STYLES)]
-        style = dict(marker=marker, linestyle=line, fillstyle="none", label=result.sampler)
+        style: dict[str, Any] = dict(marker=marker, linestyle=line, fillstyle="none", label=result.sampler)
         style.update(
             linewidth=1.0 + 1.5 * (count - 1 - i) / max(count - 1, 1), markersize=3 + 3 * (count - 1 - i) / count
         )
