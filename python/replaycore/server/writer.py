@@ -62,29 +62,57 @@ def _priorities(priority: Any, rows: int) -> np.ndarray:
 
 
 class _EnvRows:
-    """One env's rows not sent yet; ``ready`` leading rows may go into the next chunk."""
+    """One env's rows not sent yet, as blocks of arrays (one block per ``add_batch``); the
+    ``ready`` leading rows may go into the next chunk. Appending is O(fields); taking joins the
+    blocks once, O(rows pending)."""
 
-    __slots__ = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "priority", "ready")
+    __slots__ = ("blocks", "count", "ready")
 
     def __init__(self) -> None:
-        self.obs: list[np.ndarray] = []
-        self.action: list[np.ndarray] = []
-        self.reward: list[float] = []
-        self.next_obs: list[np.ndarray] = []
-        self.terminated: list[bool] = []
-        self.truncated: list[bool] = []
-        self.priority: list[float] = []  # NaN: none given (the buffer's default for new rows)
+        self.blocks: dict[str, list[np.ndarray]] = {field: [] for field in _FIELDS}
+        self.count = 0
         self.ready = 0
 
     def __len__(self) -> int:
-        return len(self.reward)
+        return self.count
 
-    def take(self, count: int) -> dict[str, list[Any]]:
-        taken = {field: getattr(self, field)[:count] for field in _FIELDS}
+    def append(self, block: dict[str, np.ndarray], whole_episodes: bool) -> None:
+        rows = len(block["reward"])
+        if rows == 0:
+            return
         for field in _FIELDS:
-            del getattr(self, field)[:count]
+            self.blocks[field].append(block[field])
+        if not whole_episodes:
+            self.ready = self.count + rows
+        else:  # the run up to the last episode end is complete
+            ended = np.flatnonzero(block["terminated"] | block["truncated"])
+            if len(ended):
+                self.ready = self.count + int(ended[-1]) + 1
+        self.count += rows
+
+    def _joined(self, field: str) -> np.ndarray:
+        parts = self.blocks[field]
+        if len(parts) > 1:
+            parts[:] = [np.concatenate(parts)]
+        return parts[0]
+
+    def take(self, count: int) -> dict[str, np.ndarray]:
+        taken = {}
+        for field in _FIELDS:
+            whole = self._joined(field)
+            taken[field] = whole[:count]
+            self.blocks[field] = [whole[count:]] if count < len(whole) else []
+        self.count -= count
         self.ready -= count
         return taken
+
+    def end_as_truncated(self) -> None:
+        """Marks the last row of an unfinished episode truncated and makes every row ready."""
+        if self.count > self.ready:
+            truncated = self._joined("truncated").copy()
+            truncated[-1] = True
+            self.blocks["truncated"] = [truncated]
+            self.ready = self.count
 
 
 class Writer:
@@ -146,7 +174,6 @@ class Writer:
         self._action_dtype = self._validator.action_dtype
         self._envs = [_EnvRows() for _ in range(self._num_envs)]
         self._next_env = 0
-        self._ready = 0  # rows of all envs that may go into a chunk
         self._seq = 0  # the last chunk's sequence number
         self._in_flight: collections.deque[tuple[int, int, Any]] = collections.deque()  # (seq, rows, ref)
         self._kept: collections.OrderedDict[int, dict[str, np.ndarray]] = collections.OrderedDict()
@@ -178,16 +205,16 @@ class Writer:
         self._check_open()
         priorities = _priorities(priority, 1)
         self._validator.add(obs, action, reward, next_obs, terminated, truncated)
-        self._append(
-            self._next_env,
-            np.array(obs, dtype=self._obs_dtype),
-            np.array(action, dtype=self._action_dtype),
-            float(reward),
-            np.array(next_obs, dtype=self._obs_dtype),
-            bool(terminated),
-            bool(truncated),
-            priorities[0],
-        )
+        block = {
+            "obs": np.array(obs, dtype=self._obs_dtype)[None],
+            "action": np.array(action, dtype=self._action_dtype)[None],
+            "reward": np.array([float(reward)]),
+            "next_obs": np.array(next_obs, dtype=self._obs_dtype)[None],
+            "terminated": np.array([bool(terminated)]),
+            "truncated": np.array([bool(truncated)]),
+            "priority": priorities,
+        }
+        self._envs[self._next_env].append(block, self._n_step > 1)
         self._next_env = (self._next_env + 1) % self._num_envs
         self._maybe_send()
 
@@ -209,63 +236,44 @@ class Writer:
         rows_given = np.shape(reward)[0] if np.ndim(reward) else 0
         priorities = _priorities(priority, rows_given)
         self._validator.add_batch(obs, action, reward, next_obs, terminated, truncated)
-        obs = np.asarray(obs, dtype=self._obs_dtype)
-        next_obs = np.asarray(next_obs, dtype=self._obs_dtype)
-        action = np.asarray(action, dtype=self._action_dtype)
-        reward = np.asarray(reward, dtype=np.float64)
-        terminated = np.asarray(terminated, dtype=bool)
-        truncated = np.zeros(len(reward), bool) if truncated is None else np.asarray(truncated, dtype=bool)
-        for row in range(len(reward)):
-            self._append(
-                self._next_env,
-                obs[row].copy(),
-                action[row].copy(),
-                float(reward[row]),
-                next_obs[row].copy(),
-                bool(terminated[row]),
-                bool(truncated[row]),
-                priorities[row],
-            )
-            self._next_env = (self._next_env + 1) % self._num_envs
+        rows = len(np.asarray(reward))
+        arrays = {
+            "obs": np.asarray(obs, dtype=self._obs_dtype),
+            "action": np.asarray(action, dtype=self._action_dtype),
+            "reward": np.asarray(reward, dtype=np.float64),
+            "next_obs": np.asarray(next_obs, dtype=self._obs_dtype),
+            "terminated": np.asarray(terminated, dtype=bool),
+            "truncated": np.zeros(rows, bool) if truncated is None else np.asarray(truncated, dtype=bool),
+            "priority": priorities if rows else priorities[:0],
+        }
+        first, envs = self._next_env, self._num_envs
+        if envs == 1:  # copies: the caller may reuse its arrays
+            self._envs[0].append({k: np.array(v) for k, v in arrays.items()}, self._n_step > 1)
+        else:  # row r belongs to env (first + r) % envs
+            for env in range(envs):
+                picked = np.arange((env - first) % envs, rows, envs)
+                self._envs[env].append({k: v[picked] for k, v in arrays.items()}, self._n_step > 1)
+        self._next_env = (first + rows) % envs
         self._maybe_send()
 
-    def _append(
-        self, env: int, obs, action, reward, next_obs, terminated: bool, truncated: bool, priority: float
-    ) -> None:
-        rows = self._envs[env]
-        rows.priority.append(priority)
-        rows.obs.append(obs)
-        rows.action.append(action)
-        rows.reward.append(reward)
-        rows.next_obs.append(next_obs)
-        rows.terminated.append(terminated)
-        rows.truncated.append(truncated)
-        if self._n_step == 1 or terminated or truncated:
-            self._ready += len(rows) - rows.ready  # the run up to an episode's end is complete
-            rows.ready = len(rows)
-
     def _maybe_send(self) -> None:
-        if self._ready >= self._chunk_size:
+        if sum(rows.ready for rows in self._envs) >= self._chunk_size:
             self._send()
 
     # -- sending --------------------------------------------------------------------------
     def _send(self) -> None:
         """Sends every ready row as one chunk, then waits while more than max_in_flight are out."""
-        if self._ready == 0:
-            return
         parts = [rows.take(rows.ready) for rows in self._envs if rows.ready]
-        self._ready = 0
+        if not parts:
+            return
         chunk = {
-            "obs": np.stack([o for part in parts for o in part["obs"]]),
-            "action": np.stack([a for part in parts for a in part["action"]]),
-            "reward": np.array([r for part in parts for r in part["reward"]], dtype=np.float64),
-            "next_obs": np.stack([o for part in parts for o in part["next_obs"]]),
-            "terminated": np.array([t for part in parts for t in part["terminated"]], dtype=bool),
-            "truncated": np.array([t for part in parts for t in part["truncated"]], dtype=bool),
+            field: np.ascontiguousarray(
+                parts[0][field] if len(parts) == 1 else np.concatenate([p[field] for p in parts])
+            )
+            for field in _FIELDS
         }
-        priority = np.array([p for part in parts for p in part["priority"]], dtype=np.float64)
-        if not np.isnan(priority).all():
-            chunk["priority"] = priority
+        if np.isnan(chunk["priority"]).all():
+            del chunk["priority"]
         self._seq += 1
         self.rows_sent += len(chunk["reward"])
         self._kept[self._seq] = chunk
@@ -348,10 +356,7 @@ class Writer:
             return
         if self._failed is None:
             for rows in self._envs:
-                if len(rows) > rows.ready:
-                    rows.truncated[-1] = True
-                    self._ready += len(rows) - rows.ready
-                    rows.ready = len(rows)
+                rows.end_as_truncated()
             self.flush()
         self._closed = True
 
