@@ -1,5 +1,7 @@
 """DQNAgent, networks, schedules and TrainConfig."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -206,3 +208,18 @@ def test_a_runs_description_holds_only_its_own_buffers_options():
     assert complete_run_info(info("per", both)) == complete_run_info(info("per", {"per": {"eps": 0.01}}))
     assert complete_run_info(info("uer", both)) == complete_run_info(info("uer", {}))
     assert complete_run_info(info("per", both)) != complete_run_info(info("per", {"per": {"eps": 0.02}}))
+
+
+def test_set_refuses_a_value_of_the_wrong_type_naming_the_key():
+    config = TrainConfig(priority_error_max=1.0)
+    for assignment, message in (
+        ("lr=abc", "--set lr: expected a number, got 'abc'"),
+        ("n_step=2.5", "--set n_step: expected an integer, got '2.5'"),
+        ("timeout_is_terminal=1", "--set timeout_is_terminal: expected true or false, got '1'"),
+        ("optimizer=3", "--set optimizer: expected a string, got '3'"),
+    ):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            config.with_overrides([assignment])
+    # Integers fit number fields, and fields whose default is None take null and numbers.
+    assert config.with_overrides(["lr=1", "priority_error_max=null"]).priority_error_max is None
+    assert config.with_overrides(["input_scale=0.5"]).input_scale == 0.5

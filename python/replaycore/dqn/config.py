@@ -150,19 +150,54 @@ class TrainConfig:
         return cls(**values)
 
     def with_overrides(self, assignments: list[str]) -> "TrainConfig":
-        """Applies ``key=value`` strings (the CLI's ``--set``); values are parsed as JSON when they can be."""
+        """Applies ``key=value`` strings (the CLI's ``--set``); values are parsed as JSON when
+        they can be, and a value of the wrong type is refused naming the key and the type."""
         import json
 
+        defaults = TrainConfig().to_dict()  # the field types, by their defaults
         changes: dict[str, Any] = {}
         for assignment in assignments:
             key, sep, text = assignment.partition("=")
+            key = key.strip()
             if not sep:
                 raise ValueError(f"--set: expected key=value, got {assignment!r}")
             try:
-                changes[key.strip()] = json.loads(text)
+                value = json.loads(text)
             except json.JSONDecodeError:
-                changes[key.strip()] = text
+                value = text
+            expected = _expected(defaults.get(key))
+            if expected is not None and not _fits(value, expected[0]):
+                raise ValueError(f"--set {key}: expected {expected[1]}, got {text!r}")
+            changes[key] = value
         return self.replace(**changes)
+
+
+# What a --set value of a field must be, by the type of the field's default (a field whose
+# default is None takes its own checks in __post_init__).
+_EXPECTED = (
+    (bool, "true or false"),
+    (int, "an integer"),
+    (float, "a number"),
+    (str, "a string"),
+    (dict, "a JSON object"),
+)
+
+
+def _expected(default: Any) -> tuple[type, str] | None:
+    for kind, words in _EXPECTED:
+        if isinstance(default, kind):
+            return kind, words
+    return None
+
+
+def _fits(value: Any, kind: type) -> bool:
+    """Whether a JSON value fits a field of ``kind`` (an integer fits a float field; a bool
+    fits nothing but a bool field)."""
+    if isinstance(value, bool) or kind is bool:
+        return isinstance(value, bool) and kind is bool
+    if kind is float:
+        return isinstance(value, (int, float))
+    return isinstance(value, kind)
 
 
 def complete_run_info(info: dict[str, Any]) -> dict[str, Any]:
