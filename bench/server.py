@@ -12,7 +12,9 @@ batch 32). Every round measures, in this order and on the same Ray instance:
 * the in-process ``add_batch`` of a chunk of 256 and the server's time per transition with
   chunks of 256 from one writer, whose ratio the docs report;
 * sample round trip (median microseconds per batch): ``server.sample(32)``, a ``Sampler`` with
-  prefetch 2 (per ``sample()`` call), torchrl's ``sample()``, and the in-process ``sample(32)``;
+  prefetch 2 (per ``sample()`` call, back to back), torchrl's ``sample()``, and the in-process
+  ``sample(32)``; and the time ``sample()`` blocks when the learner works 2 ms between batches,
+  with and without prefetch;
 * the learner's batches per second while 2 writers insert.
 
 torchrl is measured when it imports (install it outside the project's extras; docs/benchmarks.md
@@ -56,9 +58,9 @@ class ReplaycoreWriter:
     def write_forever(self, seconds: float) -> int:
         rows, end = 0, time.monotonic() + seconds
         while time.monotonic() < end:
-            for obs, action, reward, next_obs, done in self.data:
-                self.writer.add_batch(obs, action, reward, next_obs, done)
-                rows += len(reward)
+            obs, action, reward, next_obs, done = self.data[(rows // len(self.data[0][2])) % len(self.data)]
+            self.writer.add_batch(obs, action, reward, next_obs, done)
+            rows += len(reward)
         self.writer.flush()
         return rows
 
@@ -100,9 +102,9 @@ class TorchrlWriter:
     def write_forever(self, seconds: float) -> int:
         rows, end = 0, time.monotonic() + seconds
         while time.monotonic() < end:
-            for data in self.data:
-                self.ray.get(self.remote.extend.remote(data))
-                rows += data.batch_size[0]
+            data = self.data[(rows // self.data[0].batch_size[0]) % len(self.data)]
+            self.ray.get(self.remote.extend.remote(data))
+            rows += data.batch_size[0]
         return rows
 
 
@@ -145,6 +147,18 @@ def _latency(call, calls: int, *arguments) -> float:
         call(*arguments)
         times.append(time.perf_counter() - start)
     return statistics.median(times) * 1e6
+
+
+def _wait_with_work(sample, calls: int, work_s: float) -> float:
+    """Median microseconds ``sample()`` blocks when the learner works ``work_s`` between calls
+    (a sleep: the time a GPU step leaves the CPU free)."""
+    waits = []
+    for _ in range(calls):
+        start = time.perf_counter()
+        sample()
+        waits.append(time.perf_counter() - start)
+        time.sleep(work_s)
+    return statistics.median(waits) * 1e6
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -198,6 +212,10 @@ def main(argv: list[str] | None = None) -> int:
         row["sample/replaycore/round trip (us)"] = _latency(server.sample, args.calls, BATCH)
         sampler = server.sampler(BATCH, prefetch=2)
         row["sample/replaycore/prefetch 2 (us)"] = _latency(sampler.sample, args.calls)
+        calls = max(10, args.calls // 5)
+        with server.sampler(BATCH, prefetch=0) as plain:
+            row["sample/replaycore/wait, 2 ms work, prefetch 0 (us)"] = _wait_with_work(plain.sample, calls, 0.002)
+        row["sample/replaycore/wait, 2 ms work, prefetch 2 (us)"] = _wait_with_work(sampler.sample, calls, 0.002)
         row["sample/in-process (us)"] = _latency(local.sample, args.calls, BATCH)
         # the learner's batches per second while 2 writers insert
         writers = [
@@ -220,6 +238,7 @@ def main(argv: list[str] | None = None) -> int:
             filler = ray.remote(TorchrlWriter).options(num_cpus=0).remote(buffer._rb, 1024, CAPACITY, seed=1)
             ray.get(filler.write.remote())
             row["sample/torchrl/round trip (us)"] = _latency(buffer.sample, args.calls)
+            row["sample/torchrl/wait, 2 ms work (us)"] = _wait_with_work(buffer.sample, max(10, args.calls // 5), 0.002)
             writers = [
                 ray.remote(TorchrlWriter).options(num_cpus=0).remote(buffer._rb, 256, 20_000, seed=w + 2)
                 for w in range(2)
