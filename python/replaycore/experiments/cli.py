@@ -262,7 +262,7 @@ def run_train(args: argparse.Namespace) -> int:
 
     from replaycore.dqn.run_directory import RunMismatch
     from replaycore.dqn.trainer import train
-    from replaycore.experiments.protocols import config_for
+    from replaycore.experiments.protocols import run_config
 
     # Every input is checked before anything is written to --out (or --fresh deletes anything).
     message = unknown_env_message([args.env])
@@ -275,9 +275,7 @@ def run_train(args: argparse.Namespace) -> int:
         return 2
     torch.set_num_threads(args.threads)
     try:
-        config = config_for(args.protocol, args.env, args.buffer).with_overrides(args.overrides)
-        if args.steps is not None:
-            config = config.replace(total_steps=args.steps)
+        config = run_config(args.protocol, args.env, args.buffer, args.overrides, args.steps)
     except (ValueError, TypeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -8,7 +8,7 @@ to it; docs/experiments.md lists every difference between the protocols, with so
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
 
 from replaycore.buffers.registry import keeps_priorities
 from replaycore.dqn.config import TrainConfig
@@ -238,3 +238,12 @@ def get_protocol(name: str) -> Protocol:
 def config_for(protocol: str, env: str, buffer: str) -> TrainConfig:
     """The TrainConfig of ``protocol`` for the family of ``env`` and for ``buffer``."""
     return get_protocol(protocol).config_for(env, buffer)
+
+
+def run_config(
+    protocol: str, env: str, buffer: str, overrides: Sequence[str] = (), steps: int | None = None
+) -> TrainConfig:
+    """One run's TrainConfig as the command line builds it: the protocol's, then the ``--set``
+    ``key=value`` overrides, then ``--steps`` (None: the protocol's length)."""
+    config = config_for(protocol, env, buffer).with_overrides(list(overrides))
+    return config if steps is None else config.replace(total_steps=steps)

@@ -22,12 +22,10 @@ def run_spec(spec: RunSpec, progress: bool = False) -> dict[str, Any]:
         import torch
 
         from replaycore.dqn.trainer import train
-        from replaycore.experiments.protocols import config_for
+        from replaycore.experiments.protocols import run_config
 
         torch.set_num_threads(spec.threads)
-        config = config_for(spec.protocol, spec.env, spec.buffer).with_overrides(list(spec.overrides))
-        if spec.steps is not None:
-            config = config.replace(total_steps=spec.steps)
+        config = run_config(spec.protocol, spec.env, spec.buffer, spec.overrides, spec.steps)
         run = train(
             spec.env,
             spec.buffer,
