@@ -1,0 +1,156 @@
+"""Side check for docs/reproduction.md: what the learner trains on while USR collapses on
+LavaCrossing hard, against UER on the same seed.
+
+python scripts/usr_collapse_probe.py [--buffers usr,uer] [--seed 0] [--steps 500000]
+    [--every 10000] [--out results/diagnostics/usr-collapse]
+
+Each run is the grid's run (the `cpu` protocol, the same seed), trained again from scratch with
+one observer: every gradient update's batch is summarised, and the summaries are averaged over
+windows of ``--every`` environment steps into OUT/<buffer>/seed_<S>/probe.csv (a row per window,
+``from_step`` its first step; ``updates`` counts the updates up to its end). The observer
+draws no random number and changes no state of the buffer or the learner, so the run's
+metrics.csv is the grid run's. Per window:
+
+- ``terminal``: the share of sampled transitions that end the episode by termination;
+- ``lava``, ``goal``, ``step``: the shares by reward (lava death, goal, an ordinary step; the
+  rewards are -max_steps, +max_steps and -1 times the protocol's reward scale);
+- ``q_abs``, ``q_max``, ``target_abs``, ``td_abs``: the mean |Q(s, a)| of the batch, its
+  largest |Q|, the mean |target| and the mean |TD error| (learner units: rewards x 0.01, so a
+  return of +-324 is +-3.24 and no true discounted return exceeds that);
+- ``rare``: the share of sampled transitions whose state has at most ``RARE`` live
+  transitions in the buffer (the states USR draws as often as any other);
+- ``loss``: the mean weighted Huber loss.
+
+The runs have no checkpoints: an interrupted probe starts again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import csv
+import shutil
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import replaycore as rc
+from replaycore.dqn import train
+from replaycore.dqn.agent import DQNAgent
+from replaycore.experiments.protocols import run_config
+
+RARE = 2  # live transitions of a state at most this many: a rarely visited state
+COLUMNS = (
+    "from_step",
+    "updates",
+    "terminal",
+    "lava",
+    "goal",
+    "step_reward",
+    "q_abs",
+    "q_max",
+    "target_abs",
+    "td_abs",
+    "rare",
+    "loss",
+)
+
+
+class LiveStates:
+    """The number of live transitions of each observation (its bytes) in a FIFO buffer of
+    ``capacity``, kept beside the buffer by watching its adds."""
+
+    def __init__(self, capacity: int) -> None:
+        self.keys: collections.deque[bytes] = collections.deque()
+        self.counts: collections.Counter[bytes] = collections.Counter()
+        self.capacity = capacity
+
+    def add(self, obs: np.ndarray) -> None:
+        key = np.ascontiguousarray(obs).tobytes()
+        self.keys.append(key)
+        self.counts[key] += 1
+        if len(self.keys) > self.capacity:
+            old = self.keys.popleft()
+            self.counts[old] -= 1
+            if not self.counts[old]:
+                del self.counts[old]
+
+
+def probe(env: str, buffer: str, seed: int, steps: int, every: int, out: Path) -> Path:
+    config = run_config("cpu", env, buffer, steps=steps).replace(checkpoint_every=None)
+    run_dir = out / buffer / f"seed_{seed}"
+    shutil.rmtree(run_dir, ignore_errors=True)
+    run_dir.mkdir(parents=True)
+    live = LiveStates(config.buffer_size)
+    rows: dict[int, list[list[float]]] = collections.defaultdict(list)
+    lava_reward = -0.5 * config.reward_scale * 324  # lava: -324 x scale; steps: -1 x scale
+    updates = 0
+    update, add = DQNAgent.update, rc.ReplayBuffer.add
+
+    def watching_add(self, obs, *args, **kwargs):
+        result = add(self, obs, *args, **kwargs)
+        live.add(obs)
+        return result
+
+    def observing_update(agent: DQNAgent, batch):
+        nonlocal updates
+        with torch.no_grad():
+            q = agent.online(torch.as_tensor(batch.obs, device=agent.device))
+            q = q.gather(1, torch.as_tensor(batch.action, device=agent.device).view(-1, 1)).squeeze(1)
+        result = update(agent, batch)
+        q_values = q.cpu().numpy().astype(np.float64)
+        target = q_values - result.td_error
+        reward = np.asarray(batch.reward, np.float64)
+        rare = np.mean([live.counts[np.ascontiguousarray(o).tobytes()] <= RARE for o in batch.obs])
+        step = config.learning_starts + updates * config.train_every
+        rows[step // every].append(
+            [
+                float(np.mean(batch.terminated)),
+                float(np.mean(reward <= lava_reward)),
+                float(np.mean(reward > 0)),
+                float(np.mean((reward > lava_reward) & (reward <= 0))),
+                float(np.mean(np.abs(q_values))),
+                float(np.max(np.abs(q_values))),
+                float(np.mean(np.abs(target))),
+                float(np.mean(np.abs(result.td_error))),
+                float(rare),
+                float(result.loss),
+            ]
+        )
+        updates += 1
+        return result
+
+    DQNAgent.update = observing_update  # type: ignore[method-assign]
+    rc.ReplayBuffer.add = watching_add  # type: ignore[method-assign]
+    try:
+        train(env, buffer, config, out_dir=run_dir, seed=seed, progress=True)
+    finally:
+        DQNAgent.update, rc.ReplayBuffer.add = update, add  # type: ignore[method-assign]
+    path = run_dir / "probe.csv"
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(COLUMNS)
+        count = 0
+        for window in sorted(rows):
+            count += len(rows[window])
+            writer.writerow([window * every, count, *np.mean(rows[window], axis=0).round(6)])
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--env", default="lava-hard")
+    parser.add_argument("--buffers", default="usr,uer")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, default=500_000)
+    parser.add_argument("--every", type=int, default=10_000)
+    parser.add_argument("--out", type=Path, default=Path("results/diagnostics/usr-collapse"))
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    for buffer in args.buffers.split(","):
+        print(probe(args.env, buffer, args.seed, args.steps, args.every, args.out), flush=True)
+
+
+if __name__ == "__main__":
+    main()
