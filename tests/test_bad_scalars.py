@@ -56,10 +56,14 @@ def add_batch(**changes):
         (add(reward=float("nan")), ValueError, r"reward: expected a finite number \(stored as float32\), got nan"),
         (add(reward=float("inf")), ValueError, "reward: expected a finite number"),
         (add(reward=1e39), ValueError, "reward: expected a finite number .*, got 1e\\+39"),
-        (add(terminated="yes"), TypeError, "terminated: expected a bool, got str 'yes'"),
-        (add(terminated=2), TypeError, "terminated: expected a bool, got int 2"),
-        (add(truncated=0.5), TypeError, "truncated: expected a bool, got float 0.5"),
-        (add(terminated=np.array([True])), TypeError, "terminated: expected a bool, got ndarray"),
+        (add(terminated="yes"), TypeError, r"terminated: expected a bool \(or the integer 0 or 1\), got str 'yes'"),
+        (add(terminated=2), ValueError, r"terminated: expected a bool \(or the integer 0 or 1\), got 2"),
+        (add(truncated=0.5), TypeError, r"truncated: expected a bool \(or the integer 0 or 1\), got float 0.5"),
+        (
+            add(terminated=np.array([True])),
+            TypeError,
+            r"terminated: expected a bool \(or the integer 0 or 1\), got ndarray",
+        ),
         (add_batch(action=np.array([0, -2, 1])), ValueError, "action: expected integers >= 0, got -2 at row 1"),
         (
             add_batch(reward=np.array([0.0, 1.0, np.nan])),
@@ -69,7 +73,7 @@ def add_batch(**changes):
         (
             add_batch(reward=np.array([1e39, 0.0, 0.0])),
             ValueError,
-            "reward: expected finite numbers .*, got inf at row 0",
+            r"reward: expected finite numbers .*, got 1e\+39 at row 0",
         ),
         (add_batch(terminated=["yes"] * 3), TypeError, "terminated: expected booleans"),
         (lambda b: b.sample(2.5), TypeError, "batch_size: expected an integer, got float 2.5"),

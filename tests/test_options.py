@@ -69,7 +69,7 @@ def test_the_samplers_guide_states_the_core_defaults():
         ({"alpha": -1.0}, ValueError, "alpha: expected a finite number >= 0, got -1"),
         ({"alpha": "a"}, TypeError, "alpha: expected a real number, got str 'a'"),
         ({"eps": 0.0}, ValueError, "eps: expected a finite number > 0, got 0"),
-        ({"beta": float("nan")}, ValueError, "beta: expected a finite number >= 0, got nan"),
+        ({"beta": float("nan")}, ValueError, r"beta: expected a number in \[0, 1\], got nan"),
         ({"mix_ratio": 1.5}, ValueError, r"mix_ratio: expected a number in \[0, 1\], got 1.5"),
         ({"n_initial": 0}, ValueError, "n_initial: expected an integer >= 1, got 0"),
         ({"n_initial": 2**40}, ValueError, r"n_initial: expected an integer below 2\*\*31"),
@@ -87,7 +87,7 @@ def test_each_option_is_checked_once_with_one_message(kwargs, error, message):
 
 def test_beta_is_checked_by_the_same_rule_when_assigned():
     buffer = rc.PrioritizedReplay(capacity=4, obs_shape=(2,))
-    with pytest.raises(ValueError, match="beta: expected a finite number >= 0, got -0.5"):
+    with pytest.raises(ValueError, match=r"beta: expected a number in \[0, 1\], got -0.5"):
         buffer.beta = -0.5
     assert buffer.beta == DEFAULTS["beta"]
 

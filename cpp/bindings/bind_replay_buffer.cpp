@@ -34,8 +34,9 @@ CountKind parse_count_kind(const std::string& name) {
 
 // Global indices come and go as int64 numpy arrays (indices stay far below 2^63).
 py::array_t<int64_t> index_column(py::handle value, const char* name) {
-  py::array array = py::isinstance<py::array>(value) ? py::reinterpret_borrow<py::array>(value)
-                                                     : py::array(py::module_::import("numpy").attr("asarray")(value));
+  py::array array = py::isinstance<py::array>(value)
+                        ? py::reinterpret_borrow<py::array>(value)
+                        : py::array(py::module_::import("numpy").attr("asarray")(host_value(value)));
   if (array.ndim() == 0) array = array.attr("reshape")(1);
   auto indices = int64_column(array, array.ndim() == 1 ? array.shape(0) : -1, name);
   const int64_t* data = indices.data();
@@ -105,8 +106,7 @@ class PyReplay {
     const py::ssize_t rows = o.shape(0);
     const py::array n = observations(next_obs, dtype_, obs_shape_, rows, "next_obs");
     const py::array a = actions(action, action_dtype_, action_shape_, rows, "action");
-    const auto r = float32_column(reward, rows, "reward");
-    check_rewards(r, "reward");
+    const auto r = finite_float32_column(reward, rows, "reward");
     const auto d = bool_column(terminated, rows, "terminated");
     py::array_t<bool> t;
     if (!truncated.is_none()) t = bool_column(truncated, rows, "truncated");
@@ -302,6 +302,14 @@ class PyReplay {
 void bind_replay_buffer(py::module_& m) {
   m.def("_register_batch_type", &register_batch_type, py::arg("batch_type"),
         "Makes ReplayCore.sample return this 8-field named tuple type (replaycore.batch.Batch).");
+  m.def(
+      "flags",
+      [](py::handle value, py::ssize_t rows, const std::string& name) {
+        return bool_column(value, rows, name.c_str());
+      },
+      py::arg("value"), py::arg("rows"), py::arg("name"),
+      "add_batch's check of terminated and truncated, for callers that combine flags first (the SB3 buffers): "
+      "`rows` bools, or integers that are all 0 or 1, as a bool array.");
   const ReplayConfig defaults;  // the options' defaults live in one place: ReplayConfig
   py::dict default_options;
   default_options["alpha"] = defaults.alpha;

@@ -50,10 +50,46 @@ std::string dtype_str(const py::dtype& dtype) { return py::str(static_cast<const
 py::array as_ndarray(py::handle value, const char* name) {
   if (py::isinstance<py::array>(value)) return py::reinterpret_borrow<py::array>(value);
   try {
-    return py::module_::import("numpy").attr("asarray")(value);
+    return py::module_::import("numpy").attr("asarray")(host_value(value));
   } catch (py::error_already_set&) {
     throw py::type_error(std::string(name) + ": expected an array-like value, got " +
                          std::string(py::str(py::type::handle_of(value).attr("__name__"))));
+  }
+}
+
+// A value of `array` (any real dtype) at flat position `i`, as text: "2", "1e+300", "nan".
+std::string element_text(const py::array& array, py::ssize_t i) {
+  const py::object flat = array.attr("reshape")(-1);
+  const double value = py::float_(flat.attr("__getitem__")(i));
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", value);
+  return text;
+}
+
+// The flat position of the first entry of the integer array `array` outside [low, high], or -1.
+py::ssize_t first_outside(const py::array& array, int64_t low, int64_t high) {
+  const auto values = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(array);
+  const int64_t* data = values.data();
+  for (py::ssize_t i = 0; i < values.size(); ++i) {
+    if (data[i] < low || data[i] > high) return i;
+  }
+  return -1;
+}
+
+// " at row r" for flat position `i` of a batch `array` (rows along axis 0), " at index i" for one
+// value.
+std::string position_text(const py::array& array, py::ssize_t i, bool batch) {
+  if (!batch) return array.ndim() == 0 ? "" : " at index " + std::to_string(i);
+  const py::ssize_t per_row = array.shape(0) > 0 ? array.size() / array.shape(0) : 1;
+  return " at row " + std::to_string(i / (per_row > 0 ? per_row : 1));
+}
+
+// ValueError unless every entry of the integer array `array` is 0 or 1 (the integers a flag takes).
+void check_zero_or_one(const py::array& array, const char* name, bool batch) {
+  const py::ssize_t bad = first_outside(array, 0, 1);
+  if (bad >= 0) {
+    throw py::value_error(std::string(name) + ": expected booleans (or the integers 0 and 1), got " +
+                          element_text(array, bad) + position_text(array, bad, batch));
   }
 }
 
@@ -71,6 +107,9 @@ py::array_t<T> column(py::handle value, py::ssize_t rows, const char* name, cons
   if (array.ndim() != 1 || array.shape(0) != rows) {
     throw py::value_error(std::string(name) + ": expected shape " + shape_str({rows}) + ", got " +
                           shape_str(shape_of(array)));
+  }
+  if constexpr (std::is_same_v<T, bool>) {
+    if (kind != 'b') check_zero_or_one(array, name, /*batch=*/true);
   }
   return py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(array);
 }
@@ -116,33 +155,114 @@ ObsDtype obs_dtype_from(const py::dtype& dtype) {
   throw py::type_error("obs_dtype: expected uint8, bool or float32, got " + dtype_str(dtype));
 }
 
+py::object host_value(py::handle value) {
+  // A value can be a tensor only once torch is imported, so torch is never imported here.
+  PyObject* torch = PyDict_GetItemString(PyImport_GetModuleDict(), "torch");  // borrowed, or null
+  if (torch == nullptr || torch == Py_None) return py::reinterpret_borrow<py::object>(value);
+  static PyObject* tensor_type = PyObject_GetAttrString(torch, "Tensor");  // kept for the process
+  if (tensor_type == nullptr) {
+    PyErr_Clear();
+    return py::reinterpret_borrow<py::object>(value);
+  }
+  const int is_tensor = PyObject_IsInstance(value.ptr(), tensor_type);
+  if (is_tensor < 0) PyErr_Clear();
+  if (is_tensor != 1) return py::reinterpret_borrow<py::object>(value);
+  return value.attr("detach")().attr("cpu")().attr("numpy")();
+}
+
+namespace {
+// numpy's casts with its overflow and invalid-value warnings off: every value that matters is
+// checked (range before, finiteness after), so a warning would only precede the error.
+py::array quiet_cast(const py::array& array, const py::dtype& dtype) {
+  py::object quiet =
+      py::module_::import("numpy").attr("errstate")(py::arg("over") = "ignore", py::arg("invalid") = "ignore");
+  quiet.attr("__enter__")();
+  py::object cast;
+  try {
+    cast = array.attr("astype")(dtype, py::arg("order") = "C");
+  } catch (...) {
+    quiet.attr("__exit__")(py::none(), py::none(), py::none());
+    throw;
+  }
+  quiet.attr("__exit__")(py::none(), py::none(), py::none());
+  return py::reinterpret_borrow<py::array>(cast);
+}
+
+// The values of a list or tuple as observations of `dtype`, when `dtype` holds each exactly.
+py::array exact_observation_values(const py::array& array, ObsDtype dtype, bool batch, const char* name) {
+  const char kind = array.dtype().kind();
+  const std::string wanted = dtype == ObsDtype::uint8     ? "integers in [0, 255]"
+                             : dtype == ObsDtype::boolean ? "booleans (or the integers 0 and 1)"
+                                                          : "real numbers";
+  const bool integer = kind == 'i' || kind == 'u';
+  if (dtype == ObsDtype::float32 ? !(integer || kind == 'f' || kind == 'b') : !(integer || kind == 'b')) {
+    throw py::type_error(std::string(name) + ": expected " + wanted + " for dtype " + dtype_name(dtype) +
+                         ", got values of dtype " + dtype_str(array.dtype()) +
+                         (kind == 'f' ? " (a float would be truncated)" : ""));
+  }
+  if (integer && dtype != ObsDtype::float32) {
+    const py::ssize_t bad = first_outside(array, 0, dtype == ObsDtype::uint8 ? 255 : 1);
+    if (bad >= 0) {
+      throw py::value_error(std::string(name) + ": expected " + wanted + " for dtype " + dtype_name(dtype) + ", got " +
+                            element_text(array, bad) + position_text(array, bad, batch));
+    }
+  }
+  return quiet_cast(array, numpy_dtype(dtype));
+}
+
+// ValueError naming the first NaN or infinity of the float32 observations `array`. O(size):
+// one pass that vectorises (an exponent of all ones marks a non-finite float), a second one
+// only to find the bad entry.
+void check_finite_observations(const py::array& array, bool batch, const char* name) {
+  const auto* words = static_cast<const uint32_t*>(array.data());
+  const py::ssize_t n = array.size();
+  constexpr uint32_t kExponent = 0x7f800000u;
+  uint32_t any = 0;
+  for (py::ssize_t i = 0; i < n; ++i) any |= static_cast<uint32_t>((words[i] & kExponent) == kExponent);
+  if (!any) return;
+  py::ssize_t bad = 0;
+  while ((words[bad] & kExponent) != kExponent) ++bad;
+  throw py::value_error(std::string(name) + ": expected finite numbers (float32 observations), got " +
+                        element_text(array, bad) + position_text(array, bad, batch));
+}
+}  // namespace
+
 py::array observations(py::handle value, ObsDtype dtype, const Shape& shape, py::ssize_t rows, const char* name) {
+  const bool batch = rows != kSingle;
+  const bool real = dtype == ObsDtype::float32;
   if (rows != kAnyRows) {
     if (is_exact_array(value, numpy_type_num(dtype), rows == kSingle ? -1 : rows, shape.data(), shape.size())) {
-      return py::reinterpret_borrow<py::array>(value);
+      const py::array exact = py::reinterpret_borrow<py::array>(value);
+      if (real) check_finite_observations(exact, batch, name);
+      return exact;
     }
   } else if (py::isinstance<py::array>(value) && py::detail::array_proxy(value.ptr())->nd >= 1) {
     const py::ssize_t leading = py::detail::array_proxy(value.ptr())->dimensions[0];
     if (is_exact_array(value, numpy_type_num(dtype), leading, shape.data(), shape.size())) {
-      return py::reinterpret_borrow<py::array>(value);
+      const py::array exact = py::reinterpret_borrow<py::array>(value);
+      if (real) check_finite_observations(exact, batch, name);
+      return exact;
     }
   }
   const py::dtype expected_dtype = numpy_dtype(dtype);
   py::array array;
+  bool untyped = false;  // a list or tuple: its values decide, not a dtype of its own
   if (py::isinstance<py::array>(value)) {
     array = py::reinterpret_borrow<py::array>(value);
-    if (!array.dtype().equal(expected_dtype)) {
-      throw py::type_error(std::string(name) + ": expected dtype " + dtype_name(dtype) + ", got " +
-                           dtype_str(array.dtype()));
-    }
   } else {
+    const py::object host = host_value(value);  // a tensor becomes an ndarray with the tensor's dtype
+    untyped = host.is(value);
     try {
-      array = py::module_::import("numpy").attr("asarray")(value, expected_dtype);
+      array = py::module_::import("numpy").attr("asarray")(host);
     } catch (py::error_already_set& error) {
       throw py::type_error(std::string(name) + ": expected an array of dtype " + dtype_name(dtype) + ", got " +
                            std::string(py::str(py::type::handle_of(value).attr("__name__"))) + " (" + error.what() +
                            ")");
     }
+  }
+  if (!untyped && !array.dtype().equal(expected_dtype)) {
+    throw py::type_error(std::string(name) + ": expected dtype " + dtype_name(dtype) + ", got " +
+                         dtype_str(array.dtype()));
   }
   const Shape given = shape_of(array);
   Shape expected = shape;
@@ -159,7 +279,9 @@ py::array observations(py::handle value, ObsDtype dtype, const Shape& shape, py:
     }
     throw py::value_error(std::string(name) + ": expected shape " + wanted + ", got " + shape_str(given));
   }
+  if (untyped) array = exact_observation_values(array, dtype, batch, name);
   if (!(array.flags() & py::array::c_style)) array = py::array::ensure(array, py::array::c_style);
+  if (real) check_finite_observations(array, batch, name);
   return array;
 }
 
@@ -277,16 +399,12 @@ py::array_t<int64_t> int64_column(py::handle value, py::ssize_t rows, const char
   return column<int64_t>(value, rows, name, "iu", "integers");
 }
 
-py::array_t<float> float32_column(py::handle value, py::ssize_t rows, const char* name) {
-  return column<float>(value, rows, name, "iuf", "real numbers");
-}
-
 py::array_t<double> float64_column(py::handle value, py::ssize_t rows, const char* name) {
   return column<double>(value, rows, name, "iuf", "real numbers");
 }
 
 py::array_t<bool> bool_column(py::handle value, py::ssize_t rows, const char* name) {
-  return column<bool>(value, rows, name, "biu", "booleans");
+  return column<bool>(value, rows, name, "biu", "booleans (or the integers 0 and 1)");
 }
 
 namespace {
@@ -344,8 +462,10 @@ float finite_float32_scalar(py::handle value, const char* name) {
       number = std::numeric_limits<double>::infinity();  // too large for a double: not finite
     }
   } else {
+    const py::object host = host_value(value);  // a 0-d tensor (with grad or not) becomes a 0-d array
+    object = host.ptr();
     const bool numeric = !PyBool_Check(object) && !PyUnicode_Check(object) && !PyBytes_Check(object) &&
-                         !is_array_of_dimensions(value) && Py_TYPE(object)->tp_as_number != nullptr &&
+                         !is_array_of_dimensions(host) && Py_TYPE(object)->tp_as_number != nullptr &&
                          Py_TYPE(object)->tp_as_number->nb_float != nullptr;
     number = numeric ? PyFloat_AsDouble(object) : -1.0;
     if (!numeric || (number == -1.0 && PyErr_Occurred())) {
@@ -366,22 +486,49 @@ bool bool_scalar(py::handle value, const char* name) {
   if (object == Py_True) return true;
   if (object == Py_False) return false;
   if (is_numpy_bool(value)) return PyObject_IsTrue(object) == 1;
-  if (py::isinstance<py::array>(value)) {  // a 0-d bool array, as np.asarray(done) gives
-    const py::array array = py::reinterpret_borrow<py::array>(value);
-    if (array.ndim() == 0 && array.dtype().kind() == 'b') return PyObject_IsTrue(object) == 1;
+  const py::object host = host_value(value);  // a 0-d tensor becomes a 0-d array
+  py::object number;                          // an integer, whose value must be 0 or 1
+  if (py::isinstance<py::array>(host)) {      // a 0-d array, as np.asarray(done) gives
+    const py::array array = py::reinterpret_borrow<py::array>(host);
+    const char kind = array.dtype().kind();
+    if (array.ndim() == 0 && kind == 'b') return PyObject_IsTrue(array.ptr()) == 1;
+    if (array.ndim() == 0 && (kind == 'i' || kind == 'u')) number = array.attr("item")();
+  } else if (!PyBool_Check(object) && !PyFloat_Check(object) && PyIndex_Check(object)) {  // int, numpy integers
+    number = py::reinterpret_steal<py::object>(PyNumber_Index(object));
+    if (!number) PyErr_Clear();
   }
-  if (PyLong_CheckExact(object)) {
-    int overflow = 0;
-    const long long number = PyLong_AsLongLongAndOverflow(object, &overflow);
-    if (overflow == 0 && (number == 0 || number == 1)) return number == 1;
+  if (!number) {
+    throw py::type_error(std::string(name) + ": expected a bool (or the integer 0 or 1), got " + given(value));
   }
-  throw py::type_error(std::string(name) + ": expected a bool, got " + given(value));
+  int overflow = 0;
+  const long long integer = PyLong_AsLongLongAndOverflow(number.ptr(), &overflow);
+  if (overflow != 0 || (integer != 0 && integer != 1)) {
+    throw py::value_error(std::string(name) + ": expected a bool (or the integer 0 or 1), got " +
+                          std::string(py::str(number)));
+  }
+  return integer == 1;
 }
 
-void check_rewards(const py::array_t<float>& rewards, const char* name) {
-  check_values(
-      rewards.data(), rewards.shape(0), rewards.shape(0),
-      [] { return std::string("finite numbers (stored as float32)"); }, name);
+py::array_t<float> finite_float32_column(py::handle value, py::ssize_t rows, const char* name) {
+  constexpr double kLargest = std::numeric_limits<float>::max();
+  if (is_exact_array(value, py::detail::npy_format_descriptor<float>::value, rows, nullptr, 0)) {
+    const auto rewards = py::reinterpret_borrow<py::array_t<float>>(value);
+    check_values(rewards.data(), rows, rows, [] { return std::string("finite numbers (stored as float32)"); }, name);
+    return rewards;
+  }
+  // Any other real column is read as float64, which holds every value as given.
+  const auto wide = column<double>(value, rows, name, "iuf", "real numbers");
+  const double* values = wide.data();
+  py::array_t<float> out(rows);
+  float* narrow = out.mutable_data();
+  for (py::ssize_t i = 0; i < rows; ++i) {
+    if (!(std::fabs(values[i]) <= kLargest)) {  // NaN fails the comparison too
+      throw py::value_error(std::string(name) + ": expected finite numbers (stored as float32), got " +
+                            value_text(values[i]) + " at row " + std::to_string(i));
+    }
+    narrow[i] = static_cast<float>(values[i]);
+  }
+  return out;
 }
 
 }  // namespace replaycore::bindings

@@ -28,10 +28,19 @@ int numpy_type_num(ActionDtype dtype);
 py::dtype numpy_dtype(ActionDtype dtype);
 ActionDtype action_dtype_from(const py::dtype& dtype);  // TypeError unless int64, float32 or float64
 
-// Observations of exactly `dtype`: an ndarray of another dtype is a TypeError (no silent
-// casts); a non-contiguous ndarray or a non-array value (list, tensor) is copied.
-// `rows` < 0: a single observation of `shape`; rows == kAnyRows: a batch with any leading
-// length; otherwise a batch of exactly `rows`.
+// A torch tensor (on any device, requiring grad or not) as a numpy array of its values:
+// detached and copied to the CPU, as `tensor.detach().cpu().numpy()`. Any other value is
+// returned as it is. Called on the conversion paths only: an exact ndarray never gets here.
+py::object host_value(py::handle value);
+
+// Observations of `dtype`. An array (ndarray or torch tensor) must have exactly `dtype`: another
+// dtype is a TypeError (no silent casts). Other values (lists, tuples) must hold values that
+// `dtype` holds exactly: bools or integers in [0, 255] for uint8, bools or 0 and 1 for bool,
+// real numbers for float32; anything else is a TypeError (a float for an integer dtype) or a
+// ValueError naming the first value out of range. float32 observations must be finite
+// (ValueError naming the first NaN or infinity). A non-contiguous ndarray or a non-array value
+// is copied. `rows` < 0: a single observation of `shape`; rows == kAnyRows: a batch with any
+// leading length; otherwise a batch of exactly `rows`.
 constexpr py::ssize_t kSingle = -1;
 constexpr py::ssize_t kAnyRows = -2;
 py::array observations(py::handle value, ObsDtype dtype, const Shape& shape, py::ssize_t rows, const char* name);
@@ -43,9 +52,9 @@ py::array observations(py::handle value, ObsDtype dtype, const Shape& shape, py:
 py::array actions(py::handle value, ActionDtype dtype, const Shape& shape, py::ssize_t rows, const char* name);
 
 // 1-D columns of `rows` entries. Integers (any integer dtype) for int64; integers or floats for
-// the floating columns; bools or integers for bool.
+// the floating columns; for bool, bools or integers that are all 0 or 1 (ValueError naming the
+// first other one; floats, even 1.0, are a TypeError), the rule of bool_scalar.
 py::array_t<int64_t> int64_column(py::handle value, py::ssize_t rows, const char* name);
-py::array_t<float> float32_column(py::handle value, py::ssize_t rows, const char* name);
 py::array_t<double> float64_column(py::handle value, py::ssize_t rows, const char* name);
 py::array_t<bool> bool_column(py::handle value, py::ssize_t rows, const char* name);
 
@@ -56,10 +65,13 @@ py::array_t<bool> bool_column(py::handle value, py::ssize_t rows, const char* na
 int64_t integer_scalar(py::handle value, const char* name, int64_t minimum, int64_t maximum);
 // A real number (int, float, numpy number; not a bool or a string) that is finite as float32.
 float finite_float32_scalar(py::handle value, const char* name);
-// True, False, numpy.bool_ (or a 0-d bool array), or the integers 0 and 1.
+// True, False, numpy.bool_ (or a 0-d bool array or tensor), or an integer (Python or numpy) 0
+// or 1. Floats, even 1.0, are a TypeError: a float flag is most often a reward or a discount.
 bool bool_scalar(py::handle value, const char* name);
 
-// Column check of add_batch: every reward finite (ValueError naming the first bad row). O(rows).
-void check_rewards(const py::array_t<float>& rewards, const char* name);
+// add_batch's rewards: real numbers, each finite as float32; a ValueError names the first
+// other one as given (1e+300, not the inf it would become) and its row. Converted without
+// numpy's overflow warning. O(rows).
+py::array_t<float> finite_float32_column(py::handle value, py::ssize_t rows, const char* name);
 
 }  // namespace replaycore::bindings

@@ -188,5 +188,6 @@ SAMPLERS: dict[str, bool]
 MIX_WITH: tuple[str, ...]
 WEIGHT_NORMALIZATIONS: tuple[str, ...]
 
+def flags(value: Any, rows: int, name: str) -> NDArray[np.bool_]: ...
 def _register_batch_type(batch_type: type) -> None:
     """Makes ReplayCore.sample return this 8-field named tuple type (replaycore.batch.Batch)."""

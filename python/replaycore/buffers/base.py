@@ -99,6 +99,14 @@ class ReplayBuffer:
         num_envs = check.integer("num_envs", num_envs)
         n_step = check.integer("n_step", n_step)
         gamma = check.real("gamma", gamma)
+        if frame_stack > 1 and len(shape) < 2:
+            # The stack axis and at least one axis of a frame: stacking scalars saves nothing and
+            # is most often a vector observation (CartPole's (4,)) given a frame_stack by mistake.
+            raise ValueError(
+                f"frame_stack: expected frames of at least one dimension, so an obs_shape of two or more "
+                f"dimensions (stack axis and frame), got obs_shape {shape} with frame_stack={frame_stack}; "
+                "vector observations take frame_stack=1"
+            )
         if encoder is not None and not isinstance(encoder, StateEncoder):
             raise TypeError(
                 f"encoder: expected replaycore.RandomProjection, replaycore.ExactHash or None, "

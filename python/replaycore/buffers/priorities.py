@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from replaycore import _validation as check
+from replaycore.buffers.options import beta_exponent
 
 
 class PriorityMembers:
@@ -53,7 +53,7 @@ class PriorityMembers:
     @beta.setter
     def beta(self, value: float) -> None:
         self._require_priorities("beta")
-        self._core.beta = check.real("beta", value)
+        self._core.beta = beta_exponent(value)
 
     @property
     def max_priority(self) -> float:

@@ -11,6 +11,7 @@ from stable_baselines3.common.buffers import BaseBuffer, ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
 from replaycore import _validation as check
+from replaycore._extension import _core
 from replaycore.buffers.base import ReplayBuffer as CoreReplayBuffer
 from replaycore.buffers.registry import check_options
 from replaycore.encoders import StateEncoder
@@ -137,8 +138,8 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         obs = self._stored_observations("obs", obs)
         next_obs = self._stored_observations("next_obs", next_obs)
         action = self._stored_actions(action)
-        reward = self._per_env("reward", reward, np.float32)
-        done = self._per_env("done", done, np.bool_)
+        reward = self._per_env("reward", reward)  # checked and stored as float32 by the buffer
+        done = _core.flags(self._per_env("done", done), n, "done")  # add_batch's rule for flags
         if self.handle_timeout_termination:
             truncated = truncation_flags(infos, n)
             terminated = done & ~truncated
@@ -158,7 +159,20 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
             raise ValueError(
                 f"{name}: expected {self.n_envs} observation(s) of shape {self.obs_shape}, got shape {array.shape}"
             )
-        return np.ascontiguousarray(array.reshape(expected), dtype=self.stored_obs_dtype)
+        with np.errstate(invalid="ignore", over="ignore"):  # any value the cast changes is refused below
+            stored = np.ascontiguousarray(array.reshape(expected), dtype=self.stored_obs_dtype)
+        # The stored dtype holds every value of the space exactly (spaces.observation_layout);
+        # a value outside it (a float for a uint8 or bool space, 256 for uint8) is refused, never
+        # truncated. A float32 space rounds float64 values, the precision SB3 computes in.
+        if self.stored_obs_dtype.kind != "f" and array.dtype != self.stored_obs_dtype:
+            exact = stored.reshape(array.shape) == array
+            if not np.all(exact):
+                bad = np.asarray(array).reshape(-1)[int(np.argmin(exact.reshape(-1)))]
+                raise ValueError(
+                    f"{name}: expected values that {self.stored_obs_dtype} holds exactly for {self.observation_space}, "
+                    f"got {bad!r}"
+                )
+        return stored
 
     def _stored_actions(self, value: Any) -> np.ndarray:
         # SB3 hands actions as (n_envs, action_dim), or (n_envs,) / (n_envs, 1) for Discrete;
@@ -171,7 +185,7 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
                 raise TypeError(f"action: expected integer actions for {self.action_space}, got {array.ravel()[:8]}")
             array = array.astype(np.int64)
         if not self.stored_action_shape:
-            return self._per_env("action", array, None)
+            return self._per_env("action", array)
         expected = (self.n_envs, *self.stored_action_shape)
         if array.size != int(np.prod(expected)):
             raise ValueError(
@@ -179,11 +193,11 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
             )
         return array.reshape(expected)
 
-    def _per_env(self, name: str, value: Any, dtype: Any) -> np.ndarray:
+    def _per_env(self, name: str, value: Any) -> np.ndarray:
         array = np.asarray(value)
         if array.size != self.n_envs:
             raise ValueError(f"{name}: expected {self.n_envs} value(s), one per env, got shape {array.shape}")
-        return np.ascontiguousarray(array.reshape(self.n_envs), dtype=dtype)
+        return np.ascontiguousarray(array.reshape(self.n_envs))
 
     # -- sampling -------------------------------------------------------------------------
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> WeightedReplayBufferSamples:
