@@ -309,6 +309,12 @@ def test_the_sampler_gives_torch_tensors_with_device():
     with server.writer() as writer:
         for t in range(20):
             writer.add_batch(*step_rows(0, 1, t, 4))
+    with server.writer() as writer:  # torch tensors go in wherever arrays do, as with a local buffer
+        writer.add_batch(
+            torch.from_numpy(encode(0, 0, [20, 21])), torch.zeros(2, dtype=torch.int64), torch.zeros(2),
+            torch.from_numpy(encode(0, 0, [21, 22])), torch.zeros(2, dtype=torch.bool),
+        )  # fmt: skip
+    assert len(server) == 22
     with server.sampler(8, device="cpu") as sampler:
         batch = sampler.sample()
         assert isinstance(batch.obs, torch.Tensor) and batch.obs.shape == (8, 8)

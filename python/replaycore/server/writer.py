@@ -45,10 +45,18 @@ from replaycore.server.errors import ServerClosed, StaleIncarnation
 _FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "priority")
 
 
+def _plain(values: Any) -> Any:
+    """A torch tensor (any device, with grad) as the numpy array the buffer reads from it."""
+    if hasattr(values, "detach") and hasattr(values, "cpu"):
+        return values.detach().cpu().numpy()
+    return values
+
+
 def _priorities(priority: Any, rows: int) -> np.ndarray:
     """``rows`` initial priorities (NaN: none), checked: finite reals, one per row."""
     if priority is None:
         return np.full(max(rows, 1), np.nan)
+    priority = _plain(priority)
     try:
         values = np.asarray(priority, dtype=np.float64)
     except (TypeError, ValueError):
@@ -205,6 +213,9 @@ class Writer:
         self._check_open()
         priorities = _priorities(priority, 1)
         self._validator.add(obs, action, reward, next_obs, terminated, truncated)
+        obs, action, reward, next_obs, terminated, truncated = map(
+            _plain, (obs, action, reward, next_obs, terminated, truncated)
+        )
         block = {
             "obs": np.array(obs, dtype=self._obs_dtype)[None],
             "action": np.array(action, dtype=self._action_dtype)[None],
@@ -236,6 +247,9 @@ class Writer:
         rows_given = np.shape(reward)[0] if np.ndim(reward) else 0
         priorities = _priorities(priority, rows_given)
         self._validator.add_batch(obs, action, reward, next_obs, terminated, truncated)
+        obs, action, reward, next_obs, terminated, truncated = map(
+            _plain, (obs, action, reward, next_obs, terminated, truncated)
+        )
         rows = len(np.asarray(reward))
         arrays = {
             "obs": np.asarray(obs, dtype=self._obs_dtype),
