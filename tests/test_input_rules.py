@@ -257,8 +257,10 @@ def test_a_tensor_of_another_dtype_is_refused_like_an_array():
 
 
 def test_the_sb3_buffers_follow_the_same_rules():
-    sb3 = pytest.importorskip("replaycore.sb3")
+    pytest.importorskip("stable_baselines3")
     import gymnasium as gym
+
+    from replaycore import sb3
 
     space = gym.spaces.Box(0, 255, (4,), np.uint8)
     buffer = sb3.UniformReplayBuffer(16, space, gym.spaces.Discrete(2), handle_timeout_termination=False)

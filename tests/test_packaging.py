@@ -74,3 +74,41 @@ def test_the_default_analyze_output_is_ignored_by_git():
         assert subprocess.run(["git", "check-ignore", "-q", path], cwd=ROOT, timeout=60).returncode == 0, path
     source = subprocess.run(["git", "check-ignore", "-q", "python/replaycore/analysis/cli.py"], cwd=ROOT, timeout=60)
     assert source.returncode == 1  # the package's own analysis/ folder stays tracked
+
+
+def _readme_test_command() -> str:
+    quick_start = (ROOT / "README.md").read_text().split("## Quick start", 1)[1].split("##", 1)[0]
+    line = next(line for line in quick_start.splitlines() if "pytest" in line)
+    return line.split("#", 1)[0].strip()
+
+
+@pytest.mark.skipif(not (ROOT / ".ci" / "run").exists(), reason="needs the source tree")
+def test_the_readme_test_command_is_the_one_ci_runs_after_the_cpu_torch():
+    command = _readme_test_command()
+    assert command == 'pip install ".[dev]" && python -m pytest -q'
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert ci.index("python -m pip install --quiet torch==2.13.0") < ci.index(command)
+    # A CPU user learns, on that line, how to get the CPU build of torch.
+    line = next(line for line in (ROOT / "README.md").read_text().splitlines() if line.startswith(command))
+    assert line.endswith(
+        "# the test suite; no GPU? first: pip install torch --index-url https://download.pytorch.org/whl/cpu"
+    )
+
+
+@pytest.mark.skipif(not (ROOT / ".ci" / "test_wheel.py").exists(), reason="needs the source tree")
+def test_release_wheels_are_configured_and_tested_against_the_installed_package():
+    tomllib = pytest.importorskip("tomllib")
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    wheels = project["tool"]["cibuildwheel"]
+    assert wheels["test-command"] == "python {project}/.ci/test_wheel.py"
+    assert {"macos", "windows", "linux"} <= set(wheels)
+    assert "results/" in project["tool"]["scikit-build"]["sdist"]["exclude"]
+    # The project's own warnings are errors in the suite and in the wheel's tests.
+    assert "error::Warning:replaycore" in project["tool"]["pytest"]["ini_options"]["filterwarnings"]
+    code = (ROOT / ".ci" / "test_wheel.py").read_text()
+    listed = [line.strip().strip('",') for line in code.split("BUFFER_TESTS = (", 1)[1].split(")", 1)[0].splitlines()]
+    listed = [name for name in listed if name]
+    assert listed and all((ROOT / "tests" / name).exists() for name in listed)
+    ci = (ROOT / ".ci" / "run").read_text()
+    for step in ('auditwheel" repair', "-m build --sdist", 'twine" check', "CC=false CXX=false", ".ci/test_wheel.py"):
+        assert step in ci, step
