@@ -24,12 +24,21 @@ from _server_streams import OBS_SHAPE, StreamWriter, decode, encode, episode_end
 TESTS = os.path.dirname(os.path.abspath(__file__))
 
 
+def _restore_pythonpath(saved: str | None) -> None:
+    if saved is None:
+        os.environ.pop("PYTHONPATH", None)
+    else:
+        os.environ["PYTHONPATH"] = saved
+
+
 @pytest.fixture(scope="module", autouse=True)
 def local_cluster():
-    os.environ["PYTHONPATH"] = os.pathsep.join([TESTS, os.environ.get("PYTHONPATH", "")])
+    saved = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join([TESTS, saved or ""])  # the workers import _server_streams
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
+    _restore_pythonpath(saved)
 
 
 def stream_writer(server, w, **kwargs):

@@ -20,9 +20,17 @@ from ray.cluster_utils import Cluster  # noqa: E402
 TESTS = os.path.dirname(os.path.abspath(__file__))
 
 
+def _restore_pythonpath(saved: str | None) -> None:
+    if saved is None:
+        os.environ.pop("PYTHONPATH", None)
+    else:
+        os.environ["PYTHONPATH"] = saved
+
+
 @pytest.fixture(scope="module")
 def cluster():
-    os.environ["PYTHONPATH"] = os.pathsep.join([TESTS, os.environ.get("PYTHONPATH", "")])
+    saved = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join([TESTS, saved or ""])  # the workers import _server_streams
     cluster = Cluster(
         initialize_head=True,
         head_node_args={"num_cpus": 1, "resources": {"server_node": 1}, "include_dashboard": False},
@@ -32,6 +40,7 @@ def cluster():
     yield cluster, worker
     ray.shutdown()
     cluster.shutdown()
+    _restore_pythonpath(saved)
 
 
 def test_writers_on_another_node_store_every_row_once_and_usr_stays_uniform(cluster, tmp_path):
