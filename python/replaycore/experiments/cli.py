@@ -293,6 +293,9 @@ def run_train(args: argparse.Namespace) -> int:
     already_done = (args.out / "done.json").exists()
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
+        # The library's own warnings are messages to this command's user: always shown, as one
+        # line each, even where warnings are made errors (the test suite makes replaycore's so).
+        warnings.filterwarnings("default", module=r"replaycore(\.|$)")
         try:
             result = train(
                 args.env,
