@@ -33,3 +33,22 @@ def test_the_sb3_snippet_runs_as_written():
     core = model.replay_buffer.replaycore_buffer
     assert core.total_added == model.num_timesteps > 0
     assert core.num_states > 1 and model._n_updates > 0
+
+
+def test_the_docs_state_the_batch_fields_and_the_record_size_of_the_code():
+    import replaycore as rc
+
+    root = README.parent
+    guide = " ".join((root / "docs" / "guide" / "adding.md").read_text().split())
+    fields = rc.Batch._fields
+    assert f"a `Batch` of {('eight' if len(fields) == 8 else len(fields))} numpy arrays `{', '.join(fields)}`" in guide
+    record = re.search(
+        r"sizeof\(TransitionRecord\) == (\d+)", (root / "cpp/replaycore/transition_record.hpp").read_text()
+    )
+    line = re.search(r"kBytes = (\d+)", (root / "cpp/replaycore/inline_layout.hpp").read_text())
+    assert record and line
+    size, inline = int(record.group(1)), int(line.group(1))
+    for text in (guide, " ".join(README.read_text().split())):
+        assert f"{size}-byte record" in text and f"{size + 2 * inline}-byte line" in text
+        assert "seven arrays" not in text and "64-byte record" not in text
+    assert "about 7 minutes" not in README.read_text()
