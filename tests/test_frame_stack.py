@@ -182,7 +182,7 @@ def test_checkpoints_round_trip_stacked_frames(tmp_path, axis):
         buffer.add(obs, action, reward, next_obs, terminated, truncated)
     path = tmp_path / "stacked.rpc"
     buffer.save(path)
-    assert path.read_bytes()[8] == 3  # the options block's format version
+    assert path.read_bytes()[8] == 4  # the options block's format version
     for loaded in (rc.load(path), pickle.loads(pickle.dumps(buffer))):
         assert (loaded.frame_stack, loaded.frame_axis, loaded.stored_frames) == (K, axis, buffer.stored_frames)
         live = np.arange(buffer.oldest_index, buffer.total_added)

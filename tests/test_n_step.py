@@ -210,14 +210,15 @@ def test_the_same_seed_gives_the_same_batches_and_checkpoints_keep_them(name, tm
 def test_checkpoints_with_the_default_options_have_no_n_step_fields(tmp_path):
     """A version 2 file has no options block and means n_step 1 and gamma 0.99: the default
     buffer writes the bytes it wrote before the options existed, and any other setting is
-    written in version 3's block (41 bytes: action spec, frame stacking, n_step, gamma)."""
+    written in version 4's block (42 bytes: action spec, frame stacking, n_step, gamma, weight
+    normalisation)."""
     plain = rc.UniformReplay(8, (2,), seed=0)
     other = rc.UniformReplay(8, (2,), seed=0, gamma=0.5)
     for buffer in (plain, other):
         buffer.add(np.zeros(2, np.uint8), 0, 1.0, np.ones(2, np.uint8), False)
     plain_bytes, other_bytes = plain._core.to_bytes(), other._core.to_bytes()
-    assert (plain_bytes[8], other_bytes[8]) == (2, 3)  # the format version, after the magic
-    assert len(other_bytes) == len(plain_bytes) + 41
+    assert (plain_bytes[8], other_bytes[8]) == (2, 4)  # the format version, after the magic
+    assert len(other_bytes) == len(plain_bytes) + 42
     again = pickle.loads(pickle.dumps(plain))
     assert (again.n_step, again.gamma) == (1, 0.99)
     assert pickle.loads(pickle.dumps(other)).sample(1).discount[0] == np.float32(0.5)

@@ -114,6 +114,11 @@ def test_the_rate_limiter_keeps_the_ratio_within_its_error_buffer(fast):
     pause = 0.002 if fast == "learner" else 0.0
     writing = writer.write.remote(800, pause=pause)
     sampler = server.sampler(batch, prefetch=0, timeout=1.0)  # no request left waiting when the writer stops
+    if fast == "writers":  # nothing samples yet, so the writer must run into max_diff and wait there
+        deadline = time.monotonic() + 60.0
+        while server.stats()["inserts"] * spi - server.stats()["samples"] <= limiter.max_diff - 16 * spi:
+            assert time.monotonic() < deadline, "the writer never reached max_diff while nothing sampled"
+            time.sleep(0.01)
     diffs = []
     while True:
         done, _ = ray.wait([writing], timeout=0)
