@@ -346,3 +346,12 @@ def test_a_run_written_before_a_config_field_existed_resumes_and_groups_with_new
         (directory / "metrics.csv").write_text("step,eval_return\n10,1.0\n")
     settings = [curve.settings for curve in load_curves(tmp_path)]
     assert len(settings) == 2 and settings[0] == settings[1]
+
+
+def test_a_run_whose_environment_fails_to_build_writes_nothing(tmp_path):
+    def broken(seed):
+        raise ValueError("no such layout")
+
+    with pytest.raises(ValueError, match="no such layout"):
+        train(broken, "uer", TINY, out_dir=tmp_path / "run", seed=0)
+    assert not (tmp_path / "run").exists() or not any((tmp_path / "run").iterdir())

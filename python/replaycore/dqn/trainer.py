@@ -66,9 +66,13 @@ def derived_seed(seed: int, *parts: int) -> int:
 
 
 def resolve_device(device: str) -> torch.device:
+    """``"auto"``: CUDA when there is a device, else the CPU; anything else as
+    ``replaycore.torch_output.resolve_device`` reads it (one-line errors naming ``device``)."""
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
+    from replaycore.torch_output import resolve_device as resolve
+
+    return resolve(device)
 
 
 def train(
@@ -112,9 +116,13 @@ def train(
         "config": config.to_dict(),
         **(extra_config or {}),
     }
-    run_dir.check_or_write_config(run_info)
-    loop = _TrainingLoop(factory, buffer, config, run_dir, int(seed), resolve_device(device), tensorboard)
+    # The loop (env, network, optimiser) is built before config.json is written, so a run whose
+    # inputs fail leaves nothing in out_dir; TensorBoard's directory comes after it too.
+    loop = _TrainingLoop(factory, buffer, config, run_dir, int(seed), resolve_device(device))
     try:
+        run_dir.check_or_write_config(run_info)
+        if tensorboard:
+            loop.open_tensorboard()
         resumed = resume and run_dir.has_checkpoint()
         if resumed:
             loop.restore()
@@ -138,7 +146,6 @@ class _TrainingLoop:
         run_dir: RunDirectory,
         seed: int,
         device: torch.device,
-        tensorboard: bool,
     ) -> None:
         self.factory, self.buffer_name, self.config, self.run_dir, self.seed = (
             factory,
@@ -179,11 +186,7 @@ class _TrainingLoop:
         self.epsilon = LinearSchedule(config.eps_start, config.eps_end, config.eps_decay_steps)
         self.beta = LinearSchedule(config.beta_start, config.beta_end, config.total_steps)
         self.buffer: ReplayBuffer  # made by start_fresh or restore
-        self.writer = None
-        if tensorboard:
-            from torch.utils.tensorboard import SummaryWriter
-
-            self.writer = SummaryWriter(str(run_dir.tensorboard_dir))
+        self.writer: Any = None  # a TensorBoard SummaryWriter, once open_tensorboard is called
         self.timer = LoopTimer()
         # Counters (all saved in checkpoints).
         self.step = 0
@@ -201,6 +204,11 @@ class _TrainingLoop:
         self.logs: list[CsvLog] = []  # opened by start_fresh or restore: metrics.csv, episodes.csv
 
     # -- setup ----------------------------------------------------------------------------
+    def open_tensorboard(self) -> None:
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.writer = SummaryWriter(str(self.run_dir.tensorboard_dir))
+
     def _new_buffer(self, seed: int) -> ReplayBuffer:
         options = dict(self.config.buffer_options.get(self.buffer_name, {}))
         if keeps_priorities(self.buffer_name):
