@@ -196,7 +196,7 @@ def test_beta_is_an_exponent_in_0_1(name):
     for beta in (2.0, -0.1, float("nan")):
         with pytest.raises(ValueError) as raised:
             rc.make_buffer(name, capacity=4, obs_shape=(4,), beta=beta)
-        assert str(raised.value) == f"beta: expected a number in [0, 1], got {beta!r}"
+        assert str(raised.value) == f"beta: expected a number in [0, 1], got {beta:g}"
     buffer = rc.make_buffer(name, capacity=4, obs_shape=(4,), beta=1.0)
     if buffer.has_priorities:
         with pytest.raises(ValueError, match=r"^beta: expected a number in \[0, 1\], got 1.5$"):

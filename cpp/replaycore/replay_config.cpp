@@ -60,8 +60,9 @@ void check_actions(const ReplayConfig& c) {
 }
 
 void check_beta(double beta) {
-  if (!(beta >= 0.0) || !std::isfinite(beta)) {
-    throw std::invalid_argument("beta: expected a finite number >= 0, got " + number(beta));
+  // An exponent of the importance weights: 0 leaves PER's bias, 1 corrects it fully.
+  if (!(beta >= 0.0 && beta <= 1.0)) {
+    throw std::invalid_argument("beta: expected a number in [0, 1], got " + number(beta));
   }
 }
 

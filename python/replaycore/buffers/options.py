@@ -25,20 +25,11 @@ MIX_WITH: tuple[str, ...] = tuple(_core.MIX_WITH)  # TER's mixing samplers, name
 WEIGHT_NORMALIZATIONS: tuple[str, ...] = tuple(_core.WEIGHT_NORMALIZATIONS)
 
 
-def beta_exponent(value: Any) -> float:
-    """The importance-sampling exponent ``beta``, in [0, 1] (1 corrects the sampling bias fully):
-    the one check of the constructors' ``beta`` and of ``buffer.beta = ...``."""
-    beta = check.real("beta", value)
-    if not 0.0 <= beta <= 1.0:
-        raise ValueError(f"beta: expected a number in [0, 1], got {beta!r}")
-    return beta
-
-
 def priority_options(alpha: Any, beta: Any, eps: Any, weight_normalization: Any) -> dict[str, Any]:
     """PER's options, which TER's mixed part and PSR take too. Types here; ranges in the core."""
     return {
         "alpha": check.real("alpha", alpha),
-        "beta": beta_exponent(beta),
+        "beta": check.real("beta", beta),
         "eps": check.real("eps", eps),
         "weight_normalization": check.choice("weight_normalization", weight_normalization, WEIGHT_NORMALIZATIONS),
     }

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from replaycore.buffers.options import beta_exponent
+from replaycore import _validation as check
 
 
 class PriorityMembers:
@@ -53,7 +53,7 @@ class PriorityMembers:
     @beta.setter
     def beta(self, value: float) -> None:
         self._require_priorities("beta")
-        self._core.beta = beta_exponent(value)
+        self._core.beta = check.real("beta", value)  # its range: in the core (check_beta)
 
     @property
     def max_priority(self) -> float:
