@@ -269,3 +269,19 @@ def test_buffers_with_priorities_are_named_by_their_per_settings(tmp_path):
     assert path.stat().st_size > 0
     with pytest.raises(ValueError, match="one band per buffer of one environment"):
         plot_buffer_panels(bands + bands[:1], tmp_path / "twice.png")
+
+
+def test_a_curve_of_a_few_close_returns_keeps_a_readable_y_range():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from replaycore.experiments.plots import _keep_a_minimum_span
+
+    figure, axis = plt.subplots()
+    axis.plot([10_000, 20_000], [-324.0, -328.0])
+    _keep_a_minimum_span(axis)
+    low, high = axis.get_ylim()
+    assert high - low >= 0.05 * 328 and low < -328 and high > -324
+    plt.close(figure)

@@ -45,6 +45,16 @@ def format_steps(axis) -> None:
     axis.xaxis.set_major_formatter(FuncFormatter(name))
 
 
+def _keep_a_minimum_span(axis) -> None:
+    """Widens ``axis``'s y range to at least max(1, 5 % of the largest |value|) around its
+    centre, so that returns of -324 to -328 do not fill the panel like a collapse."""
+    low, high = axis.get_ylim()
+    span = max(1.0, 0.05 * max(abs(low), abs(high)))
+    if high - low < span:
+        middle = (low + high) / 2
+        axis.set_ylim(middle - span / 2, middle + span / 2)
+
+
 def plot_buffer_panels(
     bands: Sequence[SeedBand],
     path: str | Path,
@@ -78,6 +88,7 @@ def plot_buffer_panels(
         for seed_returns in band.per_seed if band.per_seed is not None else ():
             panel.plot(band.steps, seed_returns, color=color, linewidth=0.7, alpha=0.45, marker=marker)
         panel.plot(band.steps, band.mean, color=color, linewidth=2.0, marker=marker, label="mean")
+        _keep_a_minimum_span(panel)
         seeds = len(band.seeds)
         panel.set_title(f"{names.get(band.buffer, band.buffer.upper())} ({seeds} seed{'s' if seeds > 1 else ''})")
         panel.set_xlabel("environment steps")
@@ -121,15 +132,10 @@ def plot_bands(bands: Sequence[SeedBand], path: str | Path, *, title: str | None
             label = "\n".join(lines)
             # One line style per variant (colour is the buffer); a lone point gets a marker.
             style = LINE_STYLES[variants.index(band.variant) % len(LINE_STYLES)]
-            panel.plot(
-                band.steps,
-                band.mean,
-                color=color,
-                linestyle=style,
-                label=label,
-                marker="o" if len(band.steps) == 1 else None,
-            )
+            # Every evaluation is marked, so a curve of a few points reads as a few points.
+            panel.plot(band.steps, band.mean, color=color, linestyle=style, label=label, marker="o", markersize=3)
             panel.fill_between(band.steps, band.low, band.high, color=color, alpha=0.2, linewidth=0)
+        _keep_a_minimum_span(panel)
         panel.set_title(env)
         panel.set_xlabel("environment steps")
         format_steps(panel)
