@@ -27,16 +27,20 @@ CONFIG = TrainConfig(
 )
 
 
-def test_code_version_names_the_package_torch_and_the_commit_of_this_checkout():
+def test_code_version_names_the_package_torch_and_the_commit_it_came_from():
     version = code_version()
     assert version["replaycore"] == replaycore.__version__ and version["torch"] == torch.__version__
     package_dir = Path(replaycore.__file__).resolve().parent
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(package_dir), *args], capture_output=True, text=True, check=True)
+
     try:
-        head = subprocess.run(
-            ["git", "-C", str(package_dir), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):  # an installed wheel: the build's commit, if any
+        git("ls-files", "--error-unmatch", "__init__.py")  # imported from a checkout that tracks it
+        head = git("rev-parse", "HEAD").stdout.strip()
+    except (OSError, subprocess.CalledProcessError):  # an installed copy: the build's commit, if any
         assert version["commit_from"] in ("build", None)
+        assert (version["git_commit"] is None) == (version["commit_from"] is None)
         return
     assert version["git_commit"] == head and version["commit_from"] == "source tree"
     assert isinstance(version["git_clean"], bool)
