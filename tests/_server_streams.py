@@ -8,6 +8,8 @@ The tests import this module from worker processes too (PYTHONPATH holds tests/)
 
 from __future__ import annotations
 
+import contextlib
+import os
 import time
 
 import numpy as np
@@ -81,3 +83,18 @@ class StreamWriter:
 
     def stats(self) -> dict:
         return {"acknowledged": self.writer.rows_acknowledged, "t": self.t, "reconnects": self.writer.reconnects}
+
+
+@contextlib.contextmanager
+def workers_import_this_module():
+    """PYTHONPATH holds tests/ while the block runs, so Ray's worker processes import this
+    module; the caller's PYTHONPATH comes back afterwards."""
+    saved = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join([os.path.dirname(os.path.abspath(__file__)), saved or ""])
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("PYTHONPATH", None)
+        else:
+            os.environ["PYTHONPATH"] = saved

@@ -6,7 +6,6 @@ stored rows are read back with ``server.get`` and matched against the streams by
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -19,26 +18,24 @@ scipy_stats = pytest.importorskip("scipy.stats")
 
 import replaycore as rc  # noqa: E402
 import replaycore.server as rs  # noqa: E402
-from _server_streams import OBS_SHAPE, StreamWriter, decode, encode, episode_end, reward_of, step_rows  # noqa: E402
-
-TESTS = os.path.dirname(os.path.abspath(__file__))
-
-
-def _restore_pythonpath(saved: str | None) -> None:
-    if saved is None:
-        os.environ.pop("PYTHONPATH", None)
-    else:
-        os.environ["PYTHONPATH"] = saved
+from _server_streams import (  # noqa: E402
+    OBS_SHAPE,
+    StreamWriter,
+    decode,
+    encode,
+    episode_end,
+    reward_of,
+    step_rows,
+    workers_import_this_module,
+)
 
 
 @pytest.fixture(scope="module", autouse=True)
 def local_cluster():
-    saved = os.environ.get("PYTHONPATH")
-    os.environ["PYTHONPATH"] = os.pathsep.join([TESTS, saved or ""])  # the workers import _server_streams
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield
-    ray.shutdown()
-    _restore_pythonpath(saved)
+    with workers_import_this_module():
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        yield
+        ray.shutdown()
 
 
 def stream_writer(server, w, **kwargs):

@@ -3,7 +3,6 @@ the server on the head node, the writers on the second node."""
 
 from __future__ import annotations
 
-import os
 import time
 
 import numpy as np
@@ -14,33 +13,22 @@ scipy_stats = pytest.importorskip("scipy.stats")
 
 import replaycore as rc  # noqa: E402
 import replaycore.server as rs  # noqa: E402
-from _server_streams import OBS_SHAPE, StreamWriter, decode, encode, reward_of  # noqa: E402
+from _server_streams import OBS_SHAPE, StreamWriter, decode, encode, reward_of, workers_import_this_module  # noqa: E402
 from ray.cluster_utils import Cluster  # noqa: E402
-
-TESTS = os.path.dirname(os.path.abspath(__file__))
-
-
-def _restore_pythonpath(saved: str | None) -> None:
-    if saved is None:
-        os.environ.pop("PYTHONPATH", None)
-    else:
-        os.environ["PYTHONPATH"] = saved
 
 
 @pytest.fixture(scope="module")
 def cluster():
-    saved = os.environ.get("PYTHONPATH")
-    os.environ["PYTHONPATH"] = os.pathsep.join([TESTS, saved or ""])  # the workers import _server_streams
-    cluster = Cluster(
-        initialize_head=True,
-        head_node_args={"num_cpus": 1, "resources": {"server_node": 1}, "include_dashboard": False},
-    )
-    worker = cluster.add_node(num_cpus=1, resources={"writer_node": 2})
-    ray.init(address=cluster.address, log_to_driver=False)
-    yield cluster, worker
-    ray.shutdown()
-    cluster.shutdown()
-    _restore_pythonpath(saved)
+    with workers_import_this_module():
+        cluster = Cluster(
+            initialize_head=True,
+            head_node_args={"num_cpus": 1, "resources": {"server_node": 1}, "include_dashboard": False},
+        )
+        worker = cluster.add_node(num_cpus=1, resources={"writer_node": 2})
+        ray.init(address=cluster.address, log_to_driver=False)
+        yield cluster, worker
+        ray.shutdown()
+        cluster.shutdown()
 
 
 def test_writers_on_another_node_store_every_row_once_and_usr_stays_uniform(cluster, tmp_path):
