@@ -23,7 +23,8 @@ its verdict and the tests behind it (:mod:`replaycore.experiments.claims`);
 mean of the last ``LAST_EVALUATIONS`` evaluations (less noisy than the last one alone), the
 area under the mean curve, the first step at which the mean reaches ``threshold`` (0 by
 default: better than a policy that never scores), and the normalised state-sampling entropy
-averaged over the snapshots of training and at the end.
+averaged over the snapshots of training and at the end; then each buffer's weighted training
+loss over the second half of training against UER's (:mod:`replaycore.experiments.losses`).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ import numpy as np
 from replaycore.dqn.config import complete_run_info
 from replaycore.experiments.claims import STATISTICS, RunStats, claims_markdown, evaluate_all, run_stats
 from replaycore.dqn.config import TrainConfig
+from replaycore.experiments.losses import loss_markdown
 from replaycore.experiments.plots import COLORS, format_steps, plot_buffer_panels
 from replaycore.experiments.protocols import PRIORITY_SETTINGS_NAMES, priority_settings_of
 from replaycore.experiments.results import Curve, SeedBand, align, load_curves, seed_bands, unflatten
@@ -432,7 +434,7 @@ def write_report(
                 ["" if v is None else v for v in row.summary.__dict__.values()]
                 + [f"{row.late_return:.6f}", f"{during:.6f}", f"{end:.6f}"]
             )
-    (out / "summary.md").write_text(settings_note + summary_markdown(rows))
+    (out / "summary.md").write_text(settings_note + summary_markdown(rows) + loss_markdown(curves))
     (out / "runs.md").write_text(runs_markdown(results, threshold, envs))
     written += [out / "summary.csv", out / "summary.md", out / "runs.md"]
     entropies = {(s.env, s.buffer, s.seed): s.normalized_entropy for s in series}

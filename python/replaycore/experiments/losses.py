@@ -1,0 +1,78 @@
+"""The weighted training loss of each run against UER's on the same env: the check that a
+prioritized learner trains on a comparable loss (importance weights that leave a buffer's loss
+hundreds of times below UER's mean its gradient steps are that much smaller).
+
+A run's *late loss* is the mean of ``loss_mean`` (the importance-weighted Huber loss, averaged
+over each logging interval's updates) over the rows of its ``metrics.csv`` in the second half
+of training (step > half of its final step). The table gives, per (env, buffer), the late
+losses of its seeds divided by the mean late loss of that env's UER seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from replaycore.experiments.results import Curve
+from replaycore.experiments.summary import _buffer_rank
+
+REFERENCE = "uer"
+
+
+def late_loss(run_dir: Path) -> float | None:
+    """Mean ``loss_mean`` over the second half of a run's steps; None when there is none
+    (no metrics, no logged loss, or the column is absent)."""
+    path = Path(run_dir) / "metrics.csv"
+    if not path.exists():
+        return None
+    with open(path, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    if not rows or "loss_mean" not in rows[0]:
+        return None
+    final_step = int(rows[-1]["step"])
+    values = [float(r["loss_mean"]) for r in rows if int(r["step"]) > final_step / 2 and r["loss_mean"] != ""]
+    values = [v for v in values if math.isfinite(v)]
+    return float(np.mean(values)) if values else None
+
+
+def late_losses(curves: Sequence[Curve]) -> dict[tuple[str, str], list[float]]:
+    """(env, buffer) -> late loss of each finished run with one, in seed order."""
+    losses: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for curve in sorted(curves, key=lambda c: (c.env, c.buffer, c.seed)):
+        if curve.finished and curve.run_dir is not None:
+            loss = late_loss(curve.run_dir)
+            if loss is not None:
+                losses[(curve.env, curve.buffer)].append(loss)
+    return dict(losses)
+
+
+def loss_markdown(curves: Sequence[Curve]) -> str:
+    """The late-loss table, or "" when the tree has no UER run with a loss to divide by."""
+    losses = late_losses(curves)
+    envs = sorted({env for env, buffer in losses if buffer == REFERENCE})
+    if not envs:
+        return ""
+    lines = [
+        "### Weighted training loss against UER's",
+        "",
+        "Mean `loss_mean` over the second half of training, each seed's divided by the mean of the "
+        "env's UER seeds (UER's own absolute value in brackets).",
+        "",
+        "| env | buffer | seeds | late loss (x UER's), mean [min, max] |",
+        "|---|---|---|---|",
+    ]
+    for env in envs:
+        reference = float(np.mean(losses[(env, REFERENCE)]))
+        for buffer in sorted((b for e, b in losses if e == env), key=_buffer_rank):
+            ratios = [v / reference for v in losses[(env, buffer)]] if reference > 0 else []
+            cell = f"{np.mean(ratios):.2f} [{min(ratios):.2f}, {max(ratios):.2f}]" if ratios else "–"
+            if buffer == REFERENCE:
+                cell += f" ({reference:.3g})"
+            lines.append(f"| {env} | {buffer} | {len(losses[(env, buffer)])} | {cell} |")
+    lines.append("")
+    return "\n".join(lines)
