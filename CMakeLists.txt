@@ -32,6 +32,7 @@ add_library(replaycore_core STATIC
   cpp/replaycore/inline_layout.cpp
   cpp/replaycore/key_index.cpp
   cpp/replaycore/n_step.cpp
+  cpp/replaycore/options.cpp
   cpp/replaycore/priority_index.cpp
   cpp/replaycore/random_projection.cpp
   cpp/replaycore/replay_buffer.cpp

@@ -122,7 +122,7 @@ def test_pickle_round_trip_is_exact(name):
 
 
 def test_options_survive_a_round_trip(tmp_path):
-    for mix_with in ("prioritized", "uniform"):
+    for mix_with in ("per", "uer"):
         buffer = rc.TopologicalReplay(
             capacity=10,
             obs_shape=(2, 3),
@@ -140,7 +140,7 @@ def test_options_survive_a_round_trip(tmp_path):
             buffer.beta = 0.9
         clone = pickle.loads(pickle.dumps(buffer))
         assert (clone.mix_ratio, clone.mix_with, clone.n_initial, clone.max_predecessors) == (0.2, mix_with, 3, 2)
-        assert clone.has_priorities == (mix_with == "prioritized")
+        assert clone.has_priorities == (mix_with == "per")
         if clone.has_priorities:
             assert (clone.alpha, clone.beta) == (0.3, 0.9)
         assert isinstance(clone.encoder, rc.ExactHash) and clone.obs_dtype == np.float32

@@ -44,7 +44,7 @@ def test_cpu_minigrid_is_the_paper_scaled_by_ten():
     import replaycore as rc
 
     ter = rc.make_buffer("ter", capacity=8, obs_shape=(1,), **cpu.buffer_options["ter"])
-    assert (ter.mix_ratio, ter.mix_with, ter.max_predecessors) == (0.5, "prioritized", 1)
+    assert (ter.mix_ratio, ter.mix_with, ter.max_predecessors) == (0.5, "per", 1)
     assert config_for("cpu-fixed", "lava-easy", "uer") == cpu.replace(fixed_layout=True)
 
 

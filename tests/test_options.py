@@ -9,16 +9,20 @@ import numpy as np
 import pytest
 
 import replaycore as rc
-from replaycore.buffers.options import STORAGE_DEFAULTS, DEFAULTS
+from replaycore._extension import _core as rc_core
+from replaycore.buffers.options import DEFAULTS, OPTIONS, STORAGE_DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_constructors_take_the_core_defaults():
-    for cls in (rc.PrioritizedReplay, rc.TopologicalReplay):
+    for cls in rc.BUFFERS.values():
         for name, parameter in inspect.signature(cls).parameters.items():
             if name in DEFAULTS:
-                assert parameter.default == DEFAULTS[name], (cls.__name__, name)
+                assert parameter.default == SHOWN[name] == cls.shown_defaults.get(name, DEFAULTS[name]), (
+                    cls.name,
+                    name,
+                )
     buffer = rc.TopologicalReplay(capacity=4, obs_shape=(2,))
     assert buffer._core.options == dict(DEFAULTS)
 
@@ -28,8 +32,12 @@ def test_the_stubs_state_the_core_defaults():
     init = next(node for node in ast.walk(tree) if isinstance(node, ast.ClassDef) and node.name == "ReplayCore")
     method = next(node for node in init.body if isinstance(node, ast.FunctionDef) and node.name == "__init__")
     arguments = method.args.args[-len(method.args.defaults) :]
-    stub = {arg.arg: ast.literal_eval(default) for arg, default in zip(arguments, method.args.defaults)}
-    assert stub == {**DEFAULTS, **STORAGE_DEFAULTS}
+    storage = {arg.arg: ast.literal_eval(default) for arg, default in zip(arguments, method.args.defaults)}
+    options = {
+        arg.arg: ast.literal_eval(default) for arg, default in zip(method.args.kwonlyargs, method.args.kw_defaults)
+    }
+    assert storage == dict(STORAGE_DEFAULTS)
+    assert list(options.items()) == list(DEFAULTS.items())  # the table's order
 
 
 def test_the_buffers_take_the_core_storage_defaults():
@@ -41,8 +49,12 @@ def test_the_buffers_take_the_core_storage_defaults():
     assert (buffer.frame_stack, buffer.frame_axis) == (1, 0)
 
 
+# The defaults as the library states them: the core's, with sampler names by their short name.
+SHOWN = {**DEFAULTS, **rc.TopologicalReplay.shown_defaults}
+
+
 def _stated_defaults(text):
-    for name, value in DEFAULTS.items():
+    for name, value in SHOWN.items():
         found = re.search(rf"\b{name}=([^,`\s]+)", text)
         assert found, name
         shown = found.group(1)
@@ -61,6 +73,80 @@ def test_the_samplers_guide_states_the_core_defaults():
         pytest.skip("no samplers guide in this tree")
     rows = [line for line in guide.read_text().splitlines() if line.startswith("| `")]
     _stated_defaults("\n".join(rows))
+    # Each sampler's row states exactly the options its sampler reads ("PER's": PER's own;
+    # "every buffer": those every sampler reads, stated once, in the first row).
+    every = {name for name, option in OPTIONS.items() if set(option.samplers) == set(rc_core.SAMPLERS)}
+    for line in rows:
+        short = line.split("`")[1]
+        stated = set(re.findall(r"`(\w+)=", re.split(r"(?<!\\)\|", line)[4])) - {"track_states"}
+        if "PER's" in line:
+            stated |= set(rc.PrioritizedReplay.option_names()) - every
+        if "every buffer" not in line:
+            stated |= every
+        assert stated == set(rc.BUFFERS[short].option_names()), short
+
+
+def test_the_option_table_says_which_samplers_read_each_option():
+    for name, option in OPTIONS.items():
+        assert set(option.samplers) <= set(rc_core.SAMPLERS), name
+        assert option.default == DEFAULTS[name] == rc_core.DEFAULTS[name]
+        for cls in rc.BUFFERS.values():
+            assert (name in cls.option_names()) == (cls.sampler in option.samplers), (cls.name, name)
+            signature = inspect.signature(cls).parameters
+            assert (name in signature) == (cls.sampler in option.samplers), (cls.name, name)
+
+
+@pytest.mark.parametrize("sampler", list(rc_core.SAMPLERS))
+def test_the_core_refuses_an_option_its_sampler_does_not_read(sampler):
+    encoder = rc.ExactHash()
+    for name, option in OPTIONS.items():
+        if sampler in option.samplers:
+            continue
+        readers = ", ".join(f"'{s}'" for s in option.samplers)
+        message = f"{name}: sampler '{sampler}' does not read it; it is an option of {readers}"
+        with pytest.raises(TypeError, match=re.escape(message)):
+            rc_core.ReplayCore(sampler, 4, [2], "uint8", 1, 0, encoder, **{name: option.default})
+    with pytest.raises(TypeError, match="colour: no such option; expected some of alpha, beta"):
+        rc_core.ReplayCore(sampler, 4, [2], "uint8", 1, 0, encoder, colour=1)
+
+
+def test_a_buffer_refuses_an_option_its_sampler_does_not_read_and_stays_unbuilt():
+    with pytest.raises(
+        TypeError, match="alpha: uer \\(UniformReplay\\) takes no option 'alpha'; alpha is an option of per, ter, psr"
+    ):
+        rc.UniformReplay(capacity=4, obs_shape=(2,), alpha=0.5)
+    with pytest.raises(TypeError, match="mix_ratio: psr .* mix_ratio is an option of ter$"):
+        rc.make_buffer("psr", capacity=4, obs_shape=(2,), mix_ratio=0.5)
+
+
+def test_the_core_checks_each_option_against_its_row():
+    encoder = rc.ExactHash()
+    for kwargs, error, message in [
+        ({"n_step": 9}, ValueError, r"n_step: expected an integer in \[1, capacity\] = \[1, 4\], got 9"),
+        ({"n_initial": 2**40}, ValueError, r"n_initial: expected an integer below 2\*\*31, got 1099511627776"),
+        ({"mix_with": "greedy"}, ValueError, "mix_with: expected 'prioritized' or 'uniform', got 'greedy'"),
+        ({"mix_with": 1}, TypeError, "mix_with: expected a string, got int"),
+        ({"alpha": "a"}, TypeError, "alpha: expected a real number, got str"),
+        ({"alpha": True}, TypeError, "alpha: expected a real number, got bool"),
+        ({"gamma": float("inf")}, ValueError, r"gamma: expected a number in \[0, 1\], got inf"),
+    ]:
+        with pytest.raises(error, match=message):
+            rc_core.ReplayCore("topological", 4, [2], "uint8", 1, 0, encoder, **kwargs)
+
+
+def test_mix_with_takes_short_names_and_the_core_names():
+    for given, core in (
+        ("per", "prioritized"),
+        ("uer", "uniform"),
+        ("prioritized", "prioritized"),
+        ("uniform", "uniform"),
+    ):
+        buffer = rc.TopologicalReplay(capacity=4, obs_shape=(2,), mix_with=given)
+        assert buffer._core.options["mix_with"] == core
+        assert buffer.mix_with == {"prioritized": "per", "uniform": "uer"}[core]
+    with pytest.raises(ValueError, match="mix_with: expected one of 'per', 'uer', got 'usr'"):
+        rc.TopologicalReplay(capacity=4, obs_shape=(2,), mix_with="usr")
+    assert rc.TopologicalReplay.shown_defaults["mix_with"] == rc.buffers.registry.short_name(DEFAULTS["mix_with"])
 
 
 @pytest.mark.parametrize(

@@ -130,7 +130,7 @@ def test_options_reach_the_replaycore_buffer():
     per.beta = 0.9
     assert per.replaycore_buffer.beta == 0.9
     ter = TopologicalReplayBuffer(10, OBS_SPACE, ACTION_SPACE, mix_ratio=0.25, mix_with="uniform")
-    assert (ter.replaycore_buffer.mix_ratio, ter.replaycore_buffer.mix_with) == (0.25, "uniform")
+    assert (ter.replaycore_buffer.mix_ratio, ter.replaycore_buffer.mix_with) == (0.25, "uer")
     usr = UniformStateReplayBuffer(10, OBS_SPACE, ACTION_SPACE, encoder=rc.ExactHash())
     assert isinstance(usr.replaycore_buffer.encoder, rc.ExactHash)
 

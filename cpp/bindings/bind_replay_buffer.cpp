@@ -9,6 +9,7 @@
 #include <string>
 
 #include "numpy_inputs.hpp"
+#include "replaycore/options.hpp"
 #include "replaycore/replay_buffer.hpp"
 #include "replaycore/serialization.hpp"
 #include "sample_batches.hpp"
@@ -53,18 +54,106 @@ const uint64_t* as_indices(const py::array_t<int64_t>& indices) {
   return reinterpret_cast<const uint64_t*>(indices.data());
 }
 
+// The row named `name`, if `sampler` reads it; TypeError otherwise (as for an unexpected keyword),
+// naming the samplers that read it.
+const OptionSpec& option_for(SamplerKind sampler, const std::string& name) {
+  const OptionSpec* option = find_option(name);
+  if (option == nullptr) {
+    std::string expected;
+    for (const OptionSpec& o : option_specs()) expected += std::string(expected.empty() ? "" : ", ") + o.name;
+    throw py::type_error(name + ": no such option; expected some of " + expected);
+  }
+  if (!reads(*option, sampler)) {
+    std::string readers;
+    for (const SamplerSpec& spec : sampler_specs()) {
+      if (reads(*option, spec.kind)) readers += std::string(readers.empty() ? "'" : ", '") + spec.name + "'";
+    }
+    throw py::type_error(name + ": sampler '" + sampler_spec(sampler).name + "' does not read it; it is an option of " +
+                         readers);
+  }
+  return *option;
+}
+
+// A Python value as the row's type: a real number (not a bool or a string), an integer, or one
+// of the choices' names. TypeError for another kind of value; the range is check_option's.
+OptionValue option_value(const OptionSpec& option, py::handle value) {
+  switch (option.type) {
+    case OptionType::real: {
+      const bool real = !PyBool_Check(value.ptr()) && !PyUnicode_Check(value.ptr()) &&
+                        (PyFloat_Check(value.ptr()) || PyLong_Check(value.ptr()) || py::hasattr(value, "__float__"));
+      if (!real) {
+        throw py::type_error(std::string(option.name) + ": expected a real number, got " +
+                             py::str(py::type::of(value).attr("__name__")).cast<std::string>());
+      }
+      const double x = PyFloat_AsDouble(value.ptr());
+      if (x == -1.0 && PyErr_Occurred()) throw py::error_already_set();
+      return x;
+    }
+    case OptionType::integer:
+      return integer_scalar(value, option.name, std::numeric_limits<int64_t>::min(),
+                            std::numeric_limits<int64_t>::max());
+    case OptionType::choice:
+      if (!PyUnicode_Check(value.ptr())) {
+        throw py::type_error(std::string(option.name) + ": expected a string, got " +
+                             py::str(py::type::of(value).attr("__name__")).cast<std::string>());
+      }
+      return parse_choice(option, value.cast<std::string>());
+  }
+  throw std::logic_error("unknown option type");
+}
+
+py::object option_object(const OptionSpec& option, OptionValue value) {
+  switch (option.type) {
+    case OptionType::real:
+      return py::float_(std::get<double>(value));
+    case OptionType::integer:
+      return py::int_(std::get<int64_t>(value));
+    case OptionType::choice:
+      break;
+  }
+  return py::str(option.choices[static_cast<size_t>(std::get<int64_t>(value))]);
+}
+
+// Every option's value in `config`, by name, in table order.
+py::dict option_dict(const ReplayConfig& config) {
+  py::dict out;
+  for (const OptionSpec& option : option_specs()) out[option.name] = option_object(option, option.get(config));
+  return out;
+}
+
+// The option table for Python: name -> {type, default, choices, samplers (core names), bits}.
+py::dict option_table() {
+  const ReplayConfig defaults;
+  static const char* const kTypes[] = {"real", "integer", "choice"};
+  py::dict out;
+  for (const OptionSpec& option : option_specs()) {
+    py::dict row;
+    row["type"] = kTypes[static_cast<int>(option.type)];
+    row["default"] = option_object(option, option.get(defaults));
+    py::list choices;
+    for (const char* choice : option.choices) choices.append(choice);
+    row["choices"] = py::tuple(choices);
+    py::list samplers;
+    for (const SamplerSpec& spec : sampler_specs()) {
+      if (reads(option, spec.kind)) samplers.append(spec.name);
+    }
+    row["samplers"] = py::tuple(samplers);
+    row["bits"] = option.bits;
+    out[option.name] = row;
+  }
+  return out;
+}
+
 class PyReplay {
  public:
+  // The storage settings as arguments, the sampler options (the option table's rows) as keywords.
   PyReplay(const std::string& sampler, int64_t capacity, const Shape& obs_shape, const py::object& obs_dtype,
            int64_t num_envs, uint64_t seed, std::shared_ptr<StateEncoder> encoder, const Shape& action_shape,
-           const py::object& action_dtype, int64_t frame_stack, int64_t frame_axis, double alpha, double beta,
-           double eps, const std::string& weight_normalization, double mix_ratio, const std::string& mix_with,
-           int n_initial, int max_predecessors, int64_t n_step, double gamma)
+           const py::object& action_dtype, int64_t frame_stack, int64_t frame_axis, const py::kwargs& options)
       : PyReplay(std::make_unique<ReplayBuffer>(
             make_config(sampler, capacity, obs_shape, obs_dtype_from(py::dtype::from_args(obs_dtype)), num_envs, seed,
                         action_shape, action_dtype_from(py::dtype::from_args(action_dtype)), frame_stack, frame_axis,
-                        alpha, beta, eps, weight_normalization, mix_ratio, mix_with, n_initial, max_predecessors,
-                        n_step, gamma),
+                        options),
             std::move(encoder))) {}
 
   explicit PyReplay(std::unique_ptr<ReplayBuffer> core)
@@ -232,21 +321,7 @@ class PyReplay {
     return PyReplay(std::move(core));
   }
 
-  py::dict options() const {
-    const ReplayConfig& c = core_->config();
-    py::dict out;
-    out["alpha"] = c.alpha;
-    out["beta"] = core_->beta();
-    out["eps"] = c.eps;
-    out["weight_normalization"] = weight_normalization_name(c.weight_normalization);
-    out["mix_ratio"] = c.mix_ratio;
-    out["mix_with"] = mix_with_name(c.mix_with);
-    out["n_initial"] = c.n_initial;
-    out["max_predecessors"] = c.max_predecessors;
-    out["n_step"] = c.n_step;
-    out["gamma"] = c.gamma;
-    return out;
-  }
+  py::dict options() const { return option_dict(core_->current_config()); }
 
   std::string sampler() const { return sampler_spec(core_->config().sampler).name; }
 
@@ -260,10 +335,7 @@ class PyReplay {
  private:
   static ReplayConfig make_config(const std::string& sampler, int64_t capacity, const Shape& obs_shape, ObsDtype dtype,
                                   int64_t num_envs, uint64_t seed, const Shape& action_shape, ActionDtype action_dtype,
-                                  int64_t frame_stack, int64_t frame_axis, double alpha, double beta, double eps,
-                                  const std::string& weight_normalization, double mix_ratio,
-                                  const std::string& mix_with, int n_initial, int max_predecessors, int64_t n_step,
-                                  double gamma) {
+                                  int64_t frame_stack, int64_t frame_axis, const py::kwargs& options) {
     ReplayConfig c;
     c.sampler = parse_sampler(sampler);
     c.capacity = capacity;
@@ -275,16 +347,12 @@ class PyReplay {
     c.action_dtype = action_dtype;
     c.frame_stack = frame_stack;
     c.frame_axis = frame_axis;
-    c.alpha = alpha;
-    c.beta = beta;
-    c.eps = eps;
-    c.weight_normalization = parse_weight_normalization(weight_normalization);
-    c.mix_ratio = mix_ratio;
-    c.mix_with = parse_mix_with(mix_with);
-    c.n_initial = n_initial;
-    c.max_predecessors = max_predecessors;
-    c.n_step = n_step;
-    c.gamma = gamma;
+    for (const auto& [key, value] : options) {
+      const OptionSpec& option = option_for(c.sampler, py::cast<std::string>(key));
+      const OptionValue v = option_value(option, value);
+      check_option(option, v, capacity);  // before the set: a value must fit its field
+      option.set(c, v);
+    }
     return c;
   }
 
@@ -310,19 +378,9 @@ void bind_replay_buffer(py::module_& m) {
       py::arg("value"), py::arg("rows"), py::arg("name"),
       "add_batch's check of terminated and truncated, for callers that combine flags first (the SB3 buffers): "
       "`rows` bools, or integers that are all 0 or 1, as a bool array.");
-  const ReplayConfig defaults;  // the options' defaults live in one place: ReplayConfig
-  py::dict default_options;
-  default_options["alpha"] = defaults.alpha;
-  default_options["beta"] = defaults.beta;
-  default_options["eps"] = defaults.eps;
-  default_options["weight_normalization"] = weight_normalization_name(defaults.weight_normalization);
-  default_options["mix_ratio"] = defaults.mix_ratio;
-  default_options["mix_with"] = mix_with_name(defaults.mix_with);
-  default_options["n_initial"] = defaults.n_initial;
-  default_options["max_predecessors"] = defaults.max_predecessors;
-  default_options["n_step"] = defaults.n_step;
-  default_options["gamma"] = defaults.gamma;
-  m.attr("DEFAULTS") = default_options;
+  const ReplayConfig defaults;  // the defaults live in one place: ReplayConfig's initialisers
+  m.attr("OPTIONS") = option_table();
+  m.attr("DEFAULTS") = option_dict(defaults);
   py::dict default_storage;  // the storage options' defaults: one discrete action, no frame stacking
   const py::tuple default_action_shape =
       py::tuple(py::cast(Shape(defaults.action_shape.begin(), defaults.action_shape.end())));
@@ -335,23 +393,19 @@ void bind_replay_buffer(py::module_& m) {
   py::dict samplers;  // name -> whether it draws by state key (and so needs an encoder)
   for (const SamplerSpec& spec : sampler_specs()) samplers[spec.name] = spec.needs_state_keys;
   m.attr("SAMPLERS") = samplers;
-  m.attr("MIX_WITH") = py::make_tuple(mix_with_name(MixWith::prioritized), mix_with_name(MixWith::uniform));
-  m.attr("WEIGHT_NORMALIZATIONS") = py::make_tuple(weight_normalization_name(WeightNormalization::memory),
-                                                   weight_normalization_name(WeightNormalization::batch));
   py::class_<PyReplay>(m, "ReplayCore", "The C++ replay buffer behind replaycore's buffer classes.")
-      .def(py::init<const std::string&, int64_t, const Shape&, const py::object&, int64_t, uint64_t,
-                    std::shared_ptr<StateEncoder>, const Shape&, const py::object&, int64_t, int64_t, double, double,
-                    double, const std::string&, double, const std::string&, int, int, int64_t, double>(),
+      .def(py::init([](const std::string& sampler, int64_t capacity, const Shape& obs_shape,
+                       const py::object& obs_dtype, int64_t num_envs, uint64_t seed,
+                       std::shared_ptr<StateEncoder> encoder, const Shape& action_shape, const py::object& action_dtype,
+                       int64_t frame_stack, int64_t frame_axis, const py::kwargs& options) {
+             return std::make_unique<PyReplay>(sampler, capacity, obs_shape, obs_dtype, num_envs, seed,
+                                               std::move(encoder), action_shape, action_dtype, frame_stack, frame_axis,
+                                               options);
+           }),
            py::arg("sampler"), py::arg("capacity"), py::arg("obs_shape"), py::arg("obs_dtype"), py::arg("num_envs"),
            py::arg("seed"), py::arg("encoder").none(true), py::arg("action_shape") = default_action_shape,
            py::arg("action_dtype") = default_action_dtype, py::arg("frame_stack") = defaults.frame_stack,
-           py::arg("frame_axis") = defaults.frame_axis, py::arg("alpha") = defaults.alpha,
-           py::arg("beta") = defaults.beta, py::arg("eps") = defaults.eps,
-           py::arg("weight_normalization") = std::string(weight_normalization_name(defaults.weight_normalization)),
-           py::arg("mix_ratio") = defaults.mix_ratio,
-           py::arg("mix_with") = std::string(mix_with_name(defaults.mix_with)),
-           py::arg("n_initial") = defaults.n_initial, py::arg("max_predecessors") = defaults.max_predecessors,
-           py::arg("n_step") = defaults.n_step, py::arg("gamma") = defaults.gamma)
+           py::arg("frame_axis") = defaults.frame_axis)
       .def("add", &PyReplay::add, py::arg("obs"), py::arg("action"), py::arg("reward"), py::arg("next_obs"),
            py::arg("terminated"), py::arg("truncated") = py::bool_(false))
       .def("add_batch", &PyReplay::add_batch, py::arg("obs"), py::arg("action"), py::arg("reward"), py::arg("next_obs"),

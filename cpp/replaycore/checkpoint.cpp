@@ -5,7 +5,8 @@
 //   side column of wide actions) | each index part's state, in parts_ order (state index; then
 //   the sampler's parts: PER's priorities, TER's graph, terminal set and sweep)
 // The options block holds what version 2 cannot state: the action spec, the frame stacking,
-// the n-step options and (version 4) the weight normalisation. A buffer whose options are all
+// then the options whose rows (options.hpp) name a later version: the n-step options and
+// (version 4) the weight normalisation. A buffer whose options are all
 // default writes version 2, byte for byte as before the block existed; any other writes
 // version 4. Version 3 files (the block without the weight normalisation, which is then
 // "memory") and version 2 files written with n-step options, which carry them after the
@@ -13,12 +14,33 @@
 #include <memory>
 
 #include "exact_hash.hpp"
+#include "options.hpp"
 #include "random_projection.hpp"
 #include "replay_buffer.hpp"
 
 namespace replaycore {
 
 namespace {
+// The options of option_specs() in table order: the config block's (version 2) after the
+// storage fields, the options block's after the action spec and frame stacking.
+void save_options_of(Writer& out, const ReplayConfig& c, bool options_block) {
+  for (const OptionSpec& option : option_specs()) {
+    if ((option.checkpoint_version > kConfigBlockVersion) == options_block) option.save(out, c);
+  }
+}
+
+void load_options_of(Reader& in, ReplayConfig& c, bool options_block) {
+  for (const OptionSpec& option : option_specs()) {
+    const bool in_block = option.checkpoint_version > kConfigBlockVersion;
+    if (in_block != options_block || option.checkpoint_version > in.version()) continue;  // older files: the default
+    option.load(in, c);
+    if (option.type == OptionType::choice &&
+        std::get<int64_t>(option.get(c)) >= static_cast<int64_t>(option.choices.size())) {
+      Reader::fail(std::string("unknown ") + option.name);
+    }
+  }
+}
+
 void save_config(Writer& out, const ReplayConfig& c) {
   out.value(static_cast<uint8_t>(c.sampler));
   out.value(c.capacity);
@@ -26,20 +48,20 @@ void save_config(Writer& out, const ReplayConfig& c) {
   out.value(static_cast<uint8_t>(c.dtype));
   out.value(c.num_envs);
   out.value(c.seed);
-  out.value(c.alpha);
-  out.value(c.beta);
-  out.value(c.eps);
-  out.value(c.mix_ratio);
-  out.value(static_cast<uint8_t>(c.mix_with));
-  out.value(c.n_initial);
-  out.value(c.max_predecessors);
+  save_options_of(out, c, false);
 }
 
+// Whether the options block can be left out: the action spec, the frame stacking and every
+// option the block holds are default.
 bool has_default_options(const ReplayConfig& c) {
   const ReplayConfig defaults;
-  return default_actions(c) && c.frame_stack == defaults.frame_stack && c.frame_axis == defaults.frame_axis &&
-         c.n_step == defaults.n_step && c.gamma == defaults.gamma &&
-         c.weight_normalization == defaults.weight_normalization;
+  if (!default_actions(c) || c.frame_stack != defaults.frame_stack || c.frame_axis != defaults.frame_axis) {
+    return false;
+  }
+  for (const OptionSpec& option : option_specs()) {
+    if (option.checkpoint_version > kConfigBlockVersion && option.get(c) != option.get(defaults)) return false;
+  }
+  return true;
 }
 
 void save_options(Writer& out, const ReplayConfig& c) {
@@ -47,9 +69,7 @@ void save_options(Writer& out, const ReplayConfig& c) {
   out.value(static_cast<uint8_t>(c.action_dtype));
   out.value(c.frame_stack);
   out.value(c.frame_axis);
-  out.value(c.n_step);
-  out.value(c.gamma);
-  out.value(static_cast<uint8_t>(c.weight_normalization));
+  save_options_of(out, c, true);
 }
 
 void load_options(Reader& in, ReplayConfig& c) {  // version 3 or later
@@ -59,13 +79,7 @@ void load_options(Reader& in, ReplayConfig& c) {  // version 3 or later
   c.action_dtype = static_cast<ActionDtype>(dtype);
   c.frame_stack = in.value<int64_t>();
   c.frame_axis = in.value<int64_t>();
-  c.n_step = in.value<int64_t>();
-  c.gamma = in.value<double>();
-  if (in.version() >= 4) {
-    const uint8_t normalization = in.value<uint8_t>();
-    if (normalization > static_cast<uint8_t>(WeightNormalization::batch)) Reader::fail("unknown weight normalization");
-    c.weight_normalization = static_cast<WeightNormalization>(normalization);
-  }
+  load_options_of(in, c, true);
 }
 
 ReplayConfig load_config(Reader& in) {
@@ -80,15 +94,7 @@ ReplayConfig load_config(Reader& in) {
   c.dtype = static_cast<ObsDtype>(dtype);
   c.num_envs = in.value<int64_t>();
   c.seed = in.value<uint64_t>();
-  c.alpha = in.value<double>();
-  c.beta = in.value<double>();
-  c.eps = in.value<double>();
-  c.mix_ratio = in.value<double>();
-  const uint8_t mix_with = in.value<uint8_t>();
-  if (mix_with > static_cast<uint8_t>(MixWith::uniform)) Reader::fail("unknown mixing sampler");
-  c.mix_with = static_cast<MixWith>(mix_with);
-  c.n_initial = in.value<int>();
-  c.max_predecessors = in.value<int>();
+  load_options_of(in, c, false);
   return c;
 }
 
@@ -133,9 +139,11 @@ void ReplayBuffer::load_state(Reader& in) {
   ring_.restore_replays(replays);
   for (IndexPart* part : parts_) part->load(in);
   if (in.version() == 2 && !in.at_end()) {  // version 2's n-step options
-    config_.n_step = in.value<int64_t>();
-    config_.gamma = in.value<double>();
-    check_n_step(config_.n_step, config_.gamma, config_.capacity);
+    for (const char* name : {"n_step", "gamma"}) {
+      const OptionSpec& option = option_spec(name);
+      option.load(in, config_);
+      check_option(option, option.get(config_), config_.capacity);
+    }
   }
   in.expect_end();
 }

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "n_step.hpp"
+#include "options.hpp"
 #include "topological_index.hpp"
 
 namespace replaycore {
@@ -122,13 +123,18 @@ void ReplayBuffer::update_priorities(int64_t count, const uint64_t* indices, con
   sampler_->update_priorities(count, indices, td_errors);
 }
 
+ReplayConfig ReplayBuffer::current_config() const {
+  Lock lock(mutex_);
+  return config_;
+}
+
 double ReplayBuffer::beta() const {
   Lock lock(mutex_);
   return config_.beta;
 }
 
 void ReplayBuffer::set_beta(double beta) {
-  check_beta(beta);
+  check_option(option_spec("beta"), beta, config_.capacity);  // config_.capacity never changes
   Lock lock(mutex_);
   config_.beta = beta;
 }

@@ -76,6 +76,8 @@ class ReplayBuffer {
   void update_priorities(int64_t count, const uint64_t* indices, const double* td_errors);
 
   double beta() const;
+  // A copy of the configuration as it is now (set_beta changes beta), taken under the lock.
+  ReplayConfig current_config() const;
   void set_beta(double beta);
   bool has_priorities() const { return sampler_->has_priorities(); }
   double max_priority() const;

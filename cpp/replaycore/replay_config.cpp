@@ -1,23 +1,16 @@
 #include "replay_config.hpp"
 
-#include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <stdexcept>
 #include <string>
 
+#include "options.hpp"
 #include "samplers.hpp"
 #include "transition_ring.hpp"
 
 namespace replaycore {
 
 namespace {
-std::string number(double value) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", value);
-  return text;
-}
-
 std::string shape_str(const std::vector<int64_t>& shape) {
   std::string out = "(";
   for (size_t i = 0; i < shape.size(); ++i) out += (i ? ", " : "") + std::to_string(shape[i]);
@@ -56,23 +49,6 @@ void check_actions(const ReplayConfig& c) {
     throw std::invalid_argument(std::string("action_dtype: uniform state-action replay (usar) keys (state, action) "
                                             "pairs and needs integer actions, got ") +
                                 dtype_name(c.action_dtype) + "; for continuous actions use uniform state replay (usr)");
-  }
-}
-
-void check_beta(double beta) {
-  // An exponent of the importance weights: 0 leaves PER's bias, 1 corrects it fully.
-  if (!(beta >= 0.0 && beta <= 1.0)) {
-    throw std::invalid_argument("beta: expected a number in [0, 1], got " + number(beta));
-  }
-}
-
-void check_n_step(int64_t n_step, double gamma, int64_t capacity) {
-  if (n_step < 1 || n_step > capacity) {
-    throw std::invalid_argument("n_step: expected an integer in [1, capacity] = [1, " + std::to_string(capacity) +
-                                "], got " + std::to_string(n_step));
-  }
-  if (!(gamma >= 0.0 && gamma <= 1.0)) {
-    throw std::invalid_argument("gamma: expected a number in [0, 1], got " + number(gamma));
   }
 }
 
@@ -116,18 +92,7 @@ void check_config(const ReplayConfig& c, bool has_encoder) {
     fail("num_envs: expected an integer in [1, capacity] = [1, " + std::to_string(c.capacity) + "], got " +
          std::to_string(c.num_envs));
   }
-  if (!(c.alpha >= 0.0) || !std::isfinite(c.alpha))
-    fail("alpha: expected a finite number >= 0, got " + number(c.alpha));
-  check_beta(c.beta);
-  if (!(c.eps > 0.0) || !std::isfinite(c.eps)) fail("eps: expected a finite number > 0, got " + number(c.eps));
-  if (!(c.mix_ratio >= 0.0 && c.mix_ratio <= 1.0)) {
-    fail("mix_ratio: expected a number in [0, 1], got " + number(c.mix_ratio));
-  }
-  if (c.n_initial < 1) fail("n_initial: expected an integer >= 1, got " + std::to_string(c.n_initial));
-  if (c.max_predecessors < 1) {
-    fail("max_predecessors: expected an integer >= 1, got " + std::to_string(c.max_predecessors));
-  }
-  check_n_step(c.n_step, c.gamma, c.capacity);
+  for (const OptionSpec& option : option_specs()) check_option(option, option.get(c), c.capacity);
   check_actions(c);
   check_frame_stack(c);
   const SamplerSpec& spec = sampler_spec(c.sampler);

@@ -1,8 +1,7 @@
 #pragma once
-// A replay buffer's configuration. The defaults here are the library's one table of option
-// defaults: the bindings read them from a default-constructed ReplayConfig, the Python classes
-// from the bindings (replaycore.buffers.options), and tests check the stubs and the README
-// against them.
+// A replay buffer's configuration. The field initialisers are the defaults; the sampler options'
+// names, ranges and readers are rows of the option table (options.hpp), which the bindings, the
+// checkpoint and check_config read.
 #include <cstdint>
 #include <vector>
 
@@ -70,10 +69,6 @@ bool default_actions(const ReplayConfig& config);
 // Throws std::invalid_argument, naming the option, what was expected and what was given, for
 // any option out of range. `has_encoder`: whether the buffer gets a state encoder.
 void check_config(const ReplayConfig& config, bool has_encoder);
-// The n-step options, which a checkpoint's reader checks too.
-void check_n_step(int64_t n_step, double gamma, int64_t capacity);
-// The importance-weight exponent, which a buffer's set_beta changes after construction.
-void check_beta(double beta);
 // The action spec (shape, dtype) against the sampler.
 void check_actions(const ReplayConfig& config);
 // frame_stack and frame_axis against obs_shape.

@@ -156,22 +156,4 @@ const SamplerSpec* find_sampler(const std::string& name) {
   return nullptr;
 }
 
-const char* mix_with_name(MixWith mix_with) { return mix_with == MixWith::prioritized ? "prioritized" : "uniform"; }
-
-MixWith parse_mix_with(const std::string& name) {
-  if (name == "prioritized") return MixWith::prioritized;
-  if (name == "uniform") return MixWith::uniform;
-  throw std::invalid_argument("mix_with: expected 'prioritized' or 'uniform', got '" + name + "'");
-}
-
-const char* weight_normalization_name(WeightNormalization normalization) {
-  return normalization == WeightNormalization::memory ? "memory" : "batch";
-}
-
-WeightNormalization parse_weight_normalization(const std::string& name) {
-  if (name == "memory") return WeightNormalization::memory;
-  if (name == "batch") return WeightNormalization::batch;
-  throw std::invalid_argument("weight_normalization: expected 'memory' or 'batch', got '" + name + "'");
-}
-
 }  // namespace replaycore

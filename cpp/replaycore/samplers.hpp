@@ -82,13 +82,4 @@ const SamplerSpec& sampler_spec(SamplerKind kind);
 // The row named `name`, or null.
 const SamplerSpec* find_sampler(const std::string& name);
 
-// The names of TER's mixing samplers ("prioritized", "uniform").
-const char* mix_with_name(MixWith mix_with);
-// Throws std::invalid_argument for an unknown name.
-MixWith parse_mix_with(const std::string& name);
-// The names of WeightNormalization's values, "memory" and "batch".
-const char* weight_normalization_name(WeightNormalization normalization);
-// Throws std::invalid_argument naming weight_normalization for an unknown name.
-WeightNormalization parse_weight_normalization(const std::string& name);
-
 }  // namespace replaycore

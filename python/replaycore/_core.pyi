@@ -80,16 +80,19 @@ class ReplayCore(metaclass=_Pybind11Type):
         action_dtype: Any = "int64",
         frame_stack: _Int = 1,
         frame_axis: _Int = 0,
+        *,
+        # The sampler options (OPTIONS, the core's option table, in its order); a sampler
+        # refuses the options it does not read.
         alpha: _Float = 0.6,
         beta: _Float = 0.4,
         eps: _Float = 1e-06,
-        weight_normalization: str = "memory",
         mix_ratio: _Float = 0.5,
         mix_with: str = "prioritized",
         n_initial: _Int = 8,
         max_predecessors: _Int = 1,
         n_step: _Int = 1,
         gamma: _Float = 0.99,
+        weight_normalization: str = "memory",
     ) -> None: ...
     def add(
         self,
@@ -178,15 +181,14 @@ class ReplayCore(metaclass=_Pybind11Type):
     @property
     def encoder(self) -> StateEncoder | None: ...
 
-# The option defaults (ReplayConfig in cpp/replaycore/replay_config.hpp); tests/test_options.py
-# checks the defaults of ReplayCore.__init__ above against it.
+# The option table (kOptions in cpp/replaycore/options.cpp), in its order: name -> {"type",
+# "default", "choices", "samplers" (the core samplers that read it), "bits"}; DEFAULTS: name ->
+# default. tests/test_options.py checks ReplayCore.__init__'s defaults above against them.
+OPTIONS: dict[str, dict[str, Any]]
 DEFAULTS: dict[str, Any]
 STORAGE_DEFAULTS: dict[str, Any]
 # Sampler name -> whether it draws by state key (the C++ table kSamplers, in its order).
 SAMPLERS: dict[str, bool]
-# TER's mixing samplers ("prioritized", "uniform").
-MIX_WITH: tuple[str, ...]
-WEIGHT_NORMALIZATIONS: tuple[str, ...]
 
 def flags(value: Any, rows: int, name: str) -> NDArray[np.bool_]: ...
 def _register_batch_type(batch_type: type) -> None:

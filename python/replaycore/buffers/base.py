@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar, Literal, cast, overload
 
+import inspect
 import os
 
 import numpy as np
@@ -12,7 +13,7 @@ from numpy.typing import ArrayLike
 from replaycore import _validation as check
 from replaycore._extension import _core
 from replaycore.batch import Batch, Transitions
-from replaycore.buffers.options import DEFAULTS, STORAGE_DEFAULTS
+from replaycore.buffers.options import OPTIONS, STORAGE_DEFAULTS, options_read_by
 from replaycore.encoders import RandomProjection, StateEncoder
 from replaycore.torch_output import TorchBatch, batch_to_torch, resolve_device  # import torch only when used
 
@@ -57,8 +58,11 @@ class ReplayBuffer:
     track_states:
         Keep state and state-action keys (and their replay counts). Only the samplers that do
         not draw by state (UER, PER) may turn this off.
-    n_step, gamma:
-        Each sampled row's ``reward`` is the ``n_step``-step return ``sum_k gamma**k r_{t+k}``
+    **options:
+        The sampler options (:meth:`option_names`; their defaults, checks and the samplers that
+        read each are one table in the core, ``replaycore.buffers.options.OPTIONS``); an option
+        this buffer's sampler does not read is a TypeError naming the buffers that take it.
+        Every buffer takes ``n_step`` and ``gamma``: each sampled row's ``reward`` is the ``n_step``-step return ``sum_k gamma**k r_{t+k}``
         of the drawn transition's episode, its ``next_obs`` and ``terminated`` those of the
         window's last step and ``discount`` ``gamma**m`` (``m`` steps summed). The window stops
         early at the episode's end (terminated: no bootstrap; truncated: bootstrap from the
@@ -66,8 +70,46 @@ class ReplayBuffer:
         first transition exactly as with ``n_step=1`` (docs/guide/samplers.md, *n-step returns*).
     """
 
-    sampler: ClassVar[str] = ""
-    name: ClassVar[str] = ""
+    sampler: ClassVar[str] = ""  # the core sampler (replaycore._core.SAMPLERS)
+    name: ClassVar[str] = ""  # the short name (make_buffer's, the command line's)
+    # Defaults the signature states in the library's vocabulary where the core's differs.
+    shown_defaults: ClassVar[dict[str, Any]] = {}
+    __signature__: ClassVar[inspect.Signature]  # each subclass's, set by __init_subclass__
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        # The signature help() and inspect show: the common arguments, then the options the
+        # sampler reads, keyword-only, with the core's defaults (buffers/options.py).
+        super().__init_subclass__(**kwargs)
+        common = [p for p in inspect.signature(ReplayBuffer.__init__).parameters.values() if p.kind != p.VAR_KEYWORD]
+        types = {"real": float, "integer": int, "choice": str}
+        own = [
+            inspect.Parameter(
+                name,
+                inspect.Parameter.KEYWORD_ONLY,
+                default=cls.shown_defaults.get(name, OPTIONS[name].default),
+                annotation=types[OPTIONS[name].type],
+            )
+            for name in options_read_by(cls.sampler)
+        ]
+        cls.__signature__ = inspect.Signature(common[1:] + own)
+
+    @classmethod
+    def option_names(cls) -> tuple[str, ...]:
+        """The sampler options this buffer takes (``alpha``, ``n_step``, ...), in the core table's order."""
+        return options_read_by(cls.sampler)
+
+    def _checked_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        # Types here, ranges in the core. An option this sampler does not read is a TypeError, as
+        # an unexpected keyword is, naming the buffers that take it.
+        own = self.option_names()
+        checked = {}
+        for name, value in options.items():
+            if name not in own:
+                from replaycore.buffers.registry import refuse_option
+
+                refuse_option(type(self), name)
+            checked[name] = OPTIONS[name].check(value)
+        return checked
 
     def __init__(
         self,
@@ -83,9 +125,7 @@ class ReplayBuffer:
         frame_axis: int = STORAGE_DEFAULTS["frame_axis"],
         encoder: StateEncoder | None = None,
         track_states: bool = True,
-        n_step: int = DEFAULTS["n_step"],
-        gamma: float = DEFAULTS["gamma"],
-        _options: dict[str, Any] | None = None,  # the subclass's checked sampler options
+        **options: Any,
     ) -> None:
         # Types here; every range (capacity, obs_shape, num_envs, the options) once, in the core.
         capacity = check.integer("capacity", capacity)
@@ -97,8 +137,7 @@ class ReplayBuffer:
         frame_axis = check.integer("frame_axis", frame_axis)
         seed = check.seed(seed)
         num_envs = check.integer("num_envs", num_envs)
-        n_step = check.integer("n_step", n_step)
-        gamma = check.real("gamma", gamma)
+        options = self._checked_options(options)
         if frame_stack > 1 and len(shape) < 2:
             # The stack axis and at least one axis of a frame: stacking scalars saves nothing and
             # is most often a vector observation (CartPole's (4,)) given a frame_stack by mistake.
@@ -131,9 +170,7 @@ class ReplayBuffer:
             action_dtype=action_type,
             frame_stack=frame_stack,
             frame_axis=frame_axis,
-            n_step=n_step,
-            gamma=gamma,
-            **(_options or {}),  # options not given keep the core's defaults
+            **options,  # options not given keep the core's defaults
         )
 
     # -- adding ---------------------------------------------------------------------------

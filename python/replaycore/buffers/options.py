@@ -1,44 +1,59 @@
-"""The sampler options: their defaults (one table, kept by the C++ core) and their checks.
+"""The sampler options: one table, kept by the C++ core, and the type checks it implies.
 
-``DEFAULTS`` is read from the compiled core (``ReplayConfig`` in
-``cpp/replaycore/replay_config.hpp``), so the constructors' signatures, the stubs and the
-README cannot drift from it: tests/test_options.py checks the stubs and the README against it.
+``OPTIONS`` is the core's option table (``kOptions`` in ``cpp/replaycore/options.cpp``): for
+each option its type, its default, its choices and the core samplers that read it. The buffer
+classes take their options' names, defaults and checks from it (``ReplayBuffer.__init__``),
+their signatures are built from it, and tests/test_options.py checks the stubs, the README and
+the samplers guide against it.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Mapping
 
 from replaycore import _validation as check
 from replaycore._extension import _core
 
-DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.DEFAULTS))
+
+@dataclass(frozen=True)
+class Option:
+    """One row of the core's option table."""
+
+    name: str
+    type: str  # "real", "integer" or "choice"
+    default: Any
+    choices: tuple[str, ...]  # a choice's names
+    samplers: tuple[str, ...]  # the core samplers that read it
+    bits: int  # an integer's width
+
+    def check(self, value: Any) -> Any:
+        """The value as the core takes it: TypeError for a value of another type, ValueError for
+        a choice not in ``choices``. Ranges are the core's to check (check_option)."""
+        if self.type == "real":
+            return check.real(self.name, value)
+        if self.type == "integer":
+            return check.integer(self.name, value, bits=self.bits)
+        return check.choice(self.name, value, self.choices)
+
+
+OPTIONS: Mapping[str, Option] = MappingProxyType(
+    {name: Option(name=name, **row) for name, row in dict(_core.OPTIONS).items()}
+)
+
+DEFAULTS: Mapping[str, Any] = MappingProxyType({name: option.default for name, option in OPTIONS.items()})
 
 # The storage options' defaults (one discrete int64 action; no frame stacking), from the same ReplayConfig.
 STORAGE_DEFAULTS: Mapping[str, Any] = MappingProxyType(dict(_core.STORAGE_DEFAULTS))
 
-MIX_WITH: tuple[str, ...] = tuple(_core.MIX_WITH)  # TER's mixing samplers, named by the core
-# What a prioritized draw's importance weights are divided by, named by the core
-# (replay_config.hpp): "memory", the largest weight any live transition could get (Schaul et
-# al. 2016); "batch", the largest weight among the rows of that draw (pfrl's, which the TER code uses).
-WEIGHT_NORMALIZATIONS: tuple[str, ...] = tuple(_core.WEIGHT_NORMALIZATIONS)
+MIX_WITH: tuple[str, ...] = OPTIONS["mix_with"].choices  # TER's mixing samplers, by core name
+# What a prioritized draw's importance weights are divided by (replay_config.hpp): "memory", the
+# largest weight any live transition could get (Schaul et al. 2016); "batch", the largest weight
+# among the rows of that draw (pfrl's, which the TER code uses).
+WEIGHT_NORMALIZATIONS: tuple[str, ...] = OPTIONS["weight_normalization"].choices
 
 
-def priority_options(alpha: Any, beta: Any, eps: Any, weight_normalization: Any) -> dict[str, Any]:
-    """PER's options, which TER's mixed part and PSR take too. Types here; ranges in the core."""
-    return {
-        "alpha": check.real("alpha", alpha),
-        "beta": check.real("beta", beta),
-        "eps": check.real("eps", eps),
-        "weight_normalization": check.choice("weight_normalization", weight_normalization, WEIGHT_NORMALIZATIONS),
-    }
-
-
-def topological_options(mix_ratio: Any, mix_with: Any, n_initial: Any, max_predecessors: Any) -> dict[str, Any]:
-    return {
-        "mix_ratio": check.real("mix_ratio", mix_ratio),
-        "mix_with": check.choice("mix_with", mix_with, MIX_WITH),
-        "n_initial": check.integer("n_initial", n_initial, bits=32),
-        "max_predecessors": check.integer("max_predecessors", max_predecessors, bits=32),
-    }
+def options_read_by(sampler: str) -> tuple[str, ...]:
+    """The options the core sampler ``sampler`` reads, in table order."""
+    return tuple(name for name, option in OPTIONS.items() if sampler in option.samplers)

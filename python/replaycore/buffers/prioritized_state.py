@@ -1,13 +1,6 @@
 """PSR: prioritized state replay (thesis section 6.2, future work)."""
 
-from __future__ import annotations
-
-from typing import Any
-
-import numpy as np
-
 from replaycore.buffers.base import ReplayBuffer
-from replaycore.buffers.options import DEFAULTS, priority_options
 from replaycore.buffers.priorities import PriorityMembers
 
 
@@ -31,19 +24,3 @@ class PrioritizedStateReplay(PriorityMembers, ReplayBuffer):
 
     sampler = "prioritized_state"
     name = "psr"
-
-    def __init__(
-        self,
-        capacity: int,
-        obs_shape: tuple[int, ...] | int,
-        obs_dtype: Any = np.uint8,
-        seed: int | None = None,
-        *,
-        alpha: float = DEFAULTS["alpha"],
-        beta: float = DEFAULTS["beta"],
-        eps: float = DEFAULTS["eps"],
-        weight_normalization: str = DEFAULTS["weight_normalization"],
-        **common: Any,
-    ) -> None:
-        options = priority_options(alpha, beta, eps, weight_normalization)
-        super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **common)

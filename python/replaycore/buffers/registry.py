@@ -1,74 +1,129 @@
-"""The table of buffers: one row per sampler, which every layer reads.
+"""The table of samplers: one row per sampler, which every layer reads.
 
-``BUFFERS`` maps each short name (``make_buffer``'s, the command line's, the results folders')
-to its class; each class names its core sampler (``replaycore._core.SAMPLERS``, from the C++
-table ``kSamplers`` in cpp/replaycore/samplers.cpp). The SB3 buffers
-(``replaycore.sb3.SB3_BUFFERS``), the summary tables' order (``experiments.summary``) and the
-README's table (tests/test_registry.py) follow this table's rows, in this order.
+``SAMPLERS`` holds one :class:`Sampler` row per sampler, in the order tables and figures show
+them: its short name (``make_buffer``'s, the command line's, the results folders'), its class,
+its core sampler (``replaycore._core.SAMPLERS``, from the C++ table ``kSamplers`` in
+cpp/replaycore/samplers.cpp) and a one-line summary. ``BUFFERS`` maps short names to classes.
+The SB3 buffers (``replaycore.sb3.SB3_BUFFERS``), the command line's choices and help, the
+summary tables' order, the plots' colours, the benchmarks' kinds and the soak follow these rows;
+tests/test_registry.py checks the exports, the README's table and the reference pages against them.
 """
 
 from __future__ import annotations
 
-import inspect
-from typing import Any, Iterable
+from dataclasses import dataclass
+from typing import Any
 
 from replaycore.buffers.base import ReplayBuffer
+from replaycore.buffers.options import OPTIONS
 from replaycore.buffers.prioritized import PrioritizedReplay
 from replaycore.buffers.prioritized_state import PrioritizedStateReplay
-from replaycore.buffers.priorities import PriorityMembers
 from replaycore.buffers.topological import TopologicalReplay
 from replaycore.buffers.uniform import UniformReplay
 from replaycore.buffers.uniform_state import UniformStateReplay
 from replaycore.buffers.uniform_state_action import UniformStateActionReplay
 
-BUFFERS: dict[str, type[ReplayBuffer]] = {
-    cls.name: cls
-    for cls in (
-        UniformReplay,
-        PrioritizedReplay,
-        TopologicalReplay,
-        UniformStateReplay,
-        UniformStateActionReplay,
-        PrioritizedStateReplay,
-    )
-}
+
+@dataclass(frozen=True)
+class Sampler:
+    """One sampler: its buffer class and what users read about it."""
+
+    cls: type[ReplayBuffer]
+    summary: str  # one line, for help texts and tables
+
+    @property
+    def name(self) -> str:
+        """The short name: ``uer``, ``per``, ..."""
+        return self.cls.name
+
+    @property
+    def core(self) -> str:
+        """The core sampler's name: ``uniform``, ``prioritized``, ..."""
+        return self.cls.sampler
+
+    @property
+    def label(self) -> str:
+        """The name as figures and tables print it: ``UER``, ``PER``, ..."""
+        return self.name.upper()
+
+    @property
+    def prioritized(self) -> bool:
+        """Whether it takes PER's options (``alpha``, ``beta``, ...): PER, PSR, and TER for its mixed part."""
+        return self.core in OPTIONS["beta"].samplers
+
+
+SAMPLERS: tuple[Sampler, ...] = (
+    Sampler(UniformReplay, "uniform over transitions"),
+    Sampler(PrioritizedReplay, "transitions by TD error (Schaul et al., 2016)"),
+    Sampler(TopologicalReplay, "backward sweeps from terminal states, mixed with PER (Hong et al., 2021)"),
+    Sampler(UniformStateReplay, "uniform over states, then over a state's transitions"),
+    Sampler(UniformStateActionReplay, "uniform over (state, action) pairs, then over their transitions"),
+    Sampler(PrioritizedStateReplay, "states by their transitions' mean TD error, then uniform"),
+)
+
+BUFFERS: dict[str, type[ReplayBuffer]] = {row.name: row.cls for row in SAMPLERS}
+NAMES: tuple[str, ...] = tuple(BUFFERS)  # the short names, in the table's order
+_ROW_OF_CORE = {row.core: row for row in SAMPLERS}
+
+
+def sampler_row(name: str) -> Sampler:
+    """The row of the short name ``name``; ValueError naming the known ones otherwise."""
+    if not isinstance(name, str):
+        raise TypeError(f"name: expected a string, got {type(name).__name__}")
+    for row in SAMPLERS:
+        if row.name == name.lower():
+            return row
+    raise ValueError(f"unknown buffer {name!r}; expected one of {', '.join(NAMES)}")
+
+
+def short_name(core: str) -> str:
+    """The short name of the core sampler ``core``."""
+    return _ROW_OF_CORE[core].name
+
+
+def core_sampler(argument: str, value: Any, accepted: tuple[str, ...]) -> str:
+    """A sampler given by short name (``"per"``) or core name (``"prioritized"``) as its core
+    name, which must be one of ``accepted``; ValueError naming ``argument`` otherwise."""
+    if isinstance(value, str):
+        row = next((row for row in SAMPLERS if value in (row.name, row.core)), None)
+        if row is not None and row.core in accepted:
+            return row.core
+    expected = ", ".join(repr(short_name(core)) for core in accepted)
+    raise ValueError(f"{argument}: expected one of {expected}, got {value!r}")
 
 
 def options_of(cls: type[ReplayBuffer]) -> frozenset[str]:
-    """The keyword arguments ``cls`` takes: its own options and those every buffer takes."""
-    names: set[str] = set()
-    for function in (cls.__init__, ReplayBuffer.__init__):
-        for parameter in inspect.signature(function).parameters.values():
-            if parameter.kind not in (parameter.VAR_KEYWORD, parameter.VAR_POSITIONAL) and parameter.name != "self":
-                names.add(parameter.name)
-    return frozenset(name for name in names if not name.startswith("_"))
+    """The keyword arguments ``cls`` takes: the common ones and its sampler's options."""
+    import inspect
+
+    common = {p for p in inspect.signature(ReplayBuffer.__init__).parameters if p not in ("self", "options")}
+    return frozenset(common | set(cls.option_names()))
 
 
-def check_options(cls: type[ReplayBuffer], names: Iterable[str]) -> None:
+def refuse_option(cls: type[ReplayBuffer], name: str) -> None:
+    """TypeError: ``cls`` takes no option ``name``; names the buffers that take it."""
+    takers = [row.name for row in SAMPLERS if name in options_of(row.cls)]
+    where = (
+        f"{name} is an option of {', '.join(takers)}"
+        if takers
+        else f"expected some of {', '.join(sorted(options_of(cls)))}"
+    )
+    raise TypeError(f"{name}: {cls.name} ({cls.__name__}) takes no option {name!r}; {where}")
+
+
+def check_options(cls: type[ReplayBuffer], names: Any) -> None:
     """TypeError naming the first of ``names`` that ``cls`` does not take, and the buffers that take it."""
-    accepted = options_of(cls)
-    for name in sorted(set(names) - accepted):
-        takers = [short for short, other in BUFFERS.items() if name in options_of(other)]
-        where = (
-            f"{name} is an option of {', '.join(takers)}"
-            if takers
-            else f"expected some of {', '.join(sorted(accepted))}"
-        )
-        raise TypeError(f"{name}: {cls.name} ({cls.__name__}) takes no option {name!r}; {where}")
+    for name in sorted(set(names) - options_of(cls)):
+        refuse_option(cls, name)
 
 
 def make_buffer(name: str, **kwargs: Any) -> ReplayBuffer:
-    """Builds the buffer called ``name`` (``uer``, ``per``, ``ter``, ``usr``, ``usar`` or ``psr``).
+    """Builds the buffer called ``name`` (a short name of ``SAMPLERS``: ``uer``, ``per``, ...).
 
     Keyword arguments go to the buffer's constructor; an option the buffer does not take
     raises TypeError naming the buffers that take it.
     """
-    if not isinstance(name, str):
-        raise TypeError(f"name: expected a string, got {type(name).__name__}")
-    try:
-        cls = BUFFERS[name.lower()]
-    except KeyError:
-        raise ValueError(f"unknown buffer {name!r}; expected one of {', '.join(BUFFERS)}") from None
+    cls = sampler_row(name).cls
     check_options(cls, kwargs)
     return cls(**kwargs)
 
@@ -76,4 +131,4 @@ def make_buffer(name: str, **kwargs: Any) -> ReplayBuffer:
 def keeps_priorities(name: str) -> bool:
     """Whether the buffer called ``name`` takes PER's options (``alpha``, ``beta``, ``eps``,
     ``weight_normalization``): PER, PSR, and TER for its mixed part."""
-    return issubclass(BUFFERS[name.lower()], PriorityMembers)
+    return sampler_row(name).prioritized

@@ -4,10 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from replaycore.buffers.base import ReplayBuffer
-from replaycore.buffers.options import DEFAULTS, priority_options, topological_options
+from replaycore.buffers.options import MIX_WITH
 from replaycore.buffers.priorities import PriorityMembers
 
 
@@ -21,12 +19,13 @@ class TopologicalReplay(PriorityMembers, ReplayBuffer):
     once per sweep, drawing up to ``max_predecessors`` distinct predecessor nodes and one
     transition on each of those edges. The sweep persists across ``sample`` calls.
 
-    A fraction ``mix_ratio`` of every batch comes from ``mix_with`` (``"prioritized"``, with
-    PER weights, or ``"uniform"``) instead; the searched part has weight 1. PER's options
+    A fraction ``mix_ratio`` of every batch comes from ``mix_with`` (``"per"``, with PER
+    weights, or ``"uer"``; the core's names ``"prioritized"`` and ``"uniform"`` are accepted
+    too) instead; the searched part has weight 1. PER's options
     (``alpha``, ``beta``, ``eps``, ``weight_normalization``) configure the prioritized part:
     ``weight_normalization="batch"`` divides its weights by the largest among the mixed rows
     alone, as the TER code's ``bias_correction='none'`` mixing does, so both parts carry
-    comparable weight; with ``mix_with="uniform"``
+    comparable weight; with ``mix_with="uer"``
     the buffer keeps no priorities (``has_priorities`` is False) and PER's members
     (``beta``, ``max_priority``, ``priorities()``) raise AttributeError. A TopologicalReplay is
     not a :class:`~replaycore.PrioritizedReplay`.
@@ -34,29 +33,14 @@ class TopologicalReplay(PriorityMembers, ReplayBuffer):
 
     sampler = "topological"
     name = "ter"
+    shown_defaults = {"mix_with": "per"}  # the core's default, "prioritized", by its short name
 
-    def __init__(
-        self,
-        capacity: int,
-        obs_shape: tuple[int, ...] | int,
-        obs_dtype: Any = np.uint8,
-        seed: int | None = None,
-        *,
-        mix_ratio: float = DEFAULTS["mix_ratio"],
-        mix_with: str = DEFAULTS["mix_with"],
-        n_initial: int = DEFAULTS["n_initial"],
-        max_predecessors: int = DEFAULTS["max_predecessors"],
-        alpha: float = DEFAULTS["alpha"],
-        beta: float = DEFAULTS["beta"],
-        eps: float = DEFAULTS["eps"],
-        weight_normalization: str = DEFAULTS["weight_normalization"],
-        **common: Any,
-    ) -> None:
-        options = {
-            **topological_options(mix_ratio, mix_with, n_initial, max_predecessors),
-            **priority_options(alpha, beta, eps, weight_normalization),
-        }
-        super().__init__(capacity, obs_shape, obs_dtype, seed, _options=options, **common)
+    def _checked_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        if "mix_with" in options:  # a short name ("per", "uer") or the core's ("prioritized", "uniform")
+            from replaycore.buffers.registry import core_sampler
+
+            options = {**options, "mix_with": core_sampler("mix_with", options["mix_with"], MIX_WITH)}
+        return super()._checked_options(options)
 
     @property
     def mix_ratio(self) -> float:
@@ -64,7 +48,10 @@ class TopologicalReplay(PriorityMembers, ReplayBuffer):
 
     @property
     def mix_with(self) -> str:
-        return self._core.options["mix_with"]
+        """The short name of the sampler the mixed rows come from: ``"per"`` or ``"uer"``."""
+        from replaycore.buffers.registry import short_name
+
+        return short_name(self._core.options["mix_with"])
 
     @property
     def n_initial(self) -> int:
