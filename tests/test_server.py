@@ -18,6 +18,7 @@ scipy_stats = pytest.importorskip("scipy.stats")
 
 import replaycore as rc  # noqa: E402
 import replaycore.server as rs  # noqa: E402
+from replaycore.server import wire  # noqa: E402
 from _server_streams import (  # noqa: E402
     OBS_SHAPE,
     StreamWriter,
@@ -199,6 +200,36 @@ def test_a_writer_killed_mid_chunk_loses_only_its_unsent_rows():
     assert sorted(t.tolist()) == list(range(len(t)))  # a prefix of the stream, each row once
     assert (len(t) - 120) % 50 == 0  # whole chunks only: the unsent partial chunk is the only loss
     check_exact(server, {(5, 0): len(t)}, length=13)
+
+
+def test_a_packed_chunk_sends_shared_observations_once_and_unpacks_byte_for_byte():
+    rng = np.random.default_rng(0)
+
+    def round_trip(obs, next_obs, action, **extra):
+        rows = len(obs)
+        chunk = dict(obs=obs, next_obs=next_obs, action=action, reward=rng.normal(size=rows), **extra)
+        chunk.update(terminated=rng.random(rows) < 0.2, truncated=rng.random(rows) < 0.2)
+        packed = wire.pack(chunk)
+        unpacked = wire.unpack(packed[0], packed[1:])
+        assert unpacked.keys() == chunk.keys()
+        for field, values in chunk.items():
+            assert unpacked[field].dtype == values.dtype and unpacked[field].shape == values.shape, field
+            assert unpacked[field].tobytes() == values.tobytes(), field
+        return packed[1:]
+
+    frames = rng.integers(0, 256, size=(300, 10, 10, 4), dtype=np.uint8)
+    states = rng.integers(0, 300, size=257)
+    continuing = round_trip(frames[states[:-1]], frames[states[1:]], rng.integers(0, 3, 256))
+    assert sum(piece.nbytes for piece in continuing) == 257 * 400  # one frame per row, plus the last next_obs
+    assert len(continuing) > 1 and max(piece.nbytes for piece in continuing) <= wire.PIECE_BYTES
+    jumping = round_trip(frames[states[:-1]], frames[rng.integers(0, 300, 256)], rng.integers(0, 3, 256))
+    assert sum(piece.nbytes for piece in jumping) == 2 * 256 * 400
+    # float frames compare as bytes: -0.0 is not 0.0 and a NaN frame repeats exactly
+    values = np.array([[0.0, -0.0], [np.nan, 1.0], [0.0, 0.0], [np.nan, 1.0]], np.float32)
+    round_trip(values[[1, 0, 1]], values[[2, 3, 2]], np.zeros((3, 2), np.float32), priority=np.array([1.0, 2.0, 3.0]))
+    large = rng.integers(0, 256, size=(5, 300, 300), dtype=np.uint8)  # frames above a piece: one array
+    assert len(round_trip(large[:4], large[1:], np.arange(4))) == 1
+    round_trip(frames[:1], frames[1:2], np.arange(1))
 
 
 def local_error(call, **arguments):

@@ -22,7 +22,7 @@ import numpy as np
 
 import replaycore as rc
 from replaycore.buffers.base import ReplayBuffer
-from replaycore.server import checkpoints
+from replaycore.server import checkpoints, wire
 from replaycore.server.errors import RateLimiterTimeout, ServerClosed, StaleIncarnation
 from replaycore.server.rate_limiter import RateLimiter
 
@@ -183,20 +183,20 @@ class ServerActor:
         return self._applied[writer_id], self._incarnation
 
     async def insert(
-        self, writer_id: str, seq: int, chunk: dict[str, np.ndarray], timeout: float | None, incarnation: str
+        self, writer_id: str, seq: int, timeout: float | None, incarnation: str, records: np.ndarray, *frames
     ):
-        """Stores one chunk (all rows or none) once it is this writer's turn and the limiter
-        allows it; returns ``(seq, durable_seq)``: the writer may drop its copies of chunks up
-        to ``durable_seq``, which the newest checkpoint holds. A chunk addressed to an earlier
-        incarnation raises StaleIncarnation: the writer must re-register and resend from the
-        restored checkpoint's sequence number."""
+        """Stores one chunk (all rows or none), sent as ``wire.pack`` gives it, once it is this
+        writer's turn and the limiter allows it; returns ``(seq, durable_seq)``: the writer may
+        drop its copies of chunks up to ``durable_seq``, which the newest checkpoint holds. A
+        chunk addressed to an earlier incarnation raises StaleIncarnation: the writer must
+        re-register and resend from the restored checkpoint's sequence number."""
         if self._closed:
             raise ServerClosed("insert: the replay server is closed")
         if incarnation != self._incarnation:
             raise StaleIncarnation(f"insert: the server restarted (incarnation {self._incarnation})")
         if writer_id not in self._applied:
             raise ValueError(f"writer_id: {writer_id!r} is not registered with this server")
-        rows = int(len(chunk["reward"]))
+        rows = len(records)
         if seq > self._applied[writer_id]:
             waited = await self._wait_until(
                 lambda: (
@@ -215,6 +215,7 @@ class ServerActor:
         if seq <= self._applied[writer_id]:
             self._stats["duplicate_chunks"] += 1
             return seq, self._durable_seq(writer_id)
+        chunk = wire.unpack(records, frames)  # no await from here on: the chunk is stored in one step
         first = self._buffer.total_added
         self._buffer.add_batch(
             chunk["obs"], chunk["action"], chunk["reward"], chunk["next_obs"], chunk["terminated"], chunk["truncated"]

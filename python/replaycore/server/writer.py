@@ -20,6 +20,11 @@ inside an episode:
 TER's graph joins transitions by state keys, not by position, so it is the same whatever the
 order of chunks.
 
+**Transport.** A chunk travels in one call as :func:`replaycore.server.wire.pack` gives it: each
+observation once (a next observation that is the following row's observation is not sent
+again) and in pieces small enough for Ray to carry inside the call, so a chunk costs about one
+Ray call and no object-store transfer.
+
 **Delivery.** Chunks carry sequence numbers; the server applies a writer's chunks once each, in
 order. At most ``max_in_flight`` chunks are unacknowledged: adding more waits for the oldest,
 so a slow (or rate-limited) server slows its writers instead of growing their memory. When the
@@ -39,7 +44,7 @@ import numpy as np
 
 import replaycore as rc
 from replaycore import _validation as check
-from replaycore.server import connection
+from replaycore.server import connection, wire
 from replaycore.server.errors import ServerClosed, StaleIncarnation
 
 _FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "truncated", "priority")
@@ -184,7 +189,7 @@ class Writer:
         self._next_env = 0
         self._seq = 0  # the last chunk's sequence number
         self._in_flight: collections.deque[tuple[int, int, Any]] = collections.deque()  # (seq, rows, ref)
-        self._kept: collections.OrderedDict[int, dict[str, np.ndarray]] = collections.OrderedDict()
+        self._kept: collections.OrderedDict[int, tuple] = collections.OrderedDict()
         self._failed: BaseException | None = None
         self._closed = False
         self.rows_sent = 0
@@ -288,16 +293,17 @@ class Writer:
         }
         if np.isnan(chunk["priority"]).all():
             del chunk["priority"]
+        packed = wire.pack(chunk)
         self._seq += 1
         self.rows_sent += len(chunk["reward"])
-        self._kept[self._seq] = chunk
-        self._submit(self._seq, chunk)
+        self._kept[self._seq] = packed
+        self._submit(self._seq, packed)
         self._drain(self._max_in_flight)
 
-    def _submit(self, seq: int, chunk: dict[str, np.ndarray]) -> None:
-        rows = len(chunk["reward"])
+    def _submit(self, seq: int, packed: tuple) -> None:
+        rows = len(packed[0])
         self._in_flight.append(
-            (seq, rows, self._actor.insert.remote(self._id, seq, chunk, self._timeout, self._incarnation))
+            (seq, rows, self._actor.insert.remote(self._id, seq, self._timeout, self._incarnation, *packed))
         )
 
     def _drain(self, limit: int) -> None:
