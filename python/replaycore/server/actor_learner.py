@@ -43,6 +43,9 @@ __all__ = ["epsilon_ladder", "run_train_actors", "train_actor_learner"]
 _TORCH, _ACTIONS, _BUFFER, _ENV, _EVAL, _ACTOR = range(6)
 _CHUNK = 64  # transitions per writer chunk
 _PRIORITY_BLOCK = 32  # with actor_priorities, TD errors are computed for this many steps at once
+# Seconds a learner's sample waits for the rate limiter before the learner checks whether every
+# actor has finished: a run ends at most this long after its last insert.
+_LEARNER_WAIT = 0.25
 
 
 def epsilon_ladder(actors: int, base: float = 0.4, exponent: float = 7.0) -> list[float]:
@@ -285,7 +288,7 @@ def train_actor_learner(
         for i in range(actors)
     ]
     running = [handle.run.remote(steps) for handle, steps in zip(handles, steps_per_actor)]
-    sampler = server.sampler(config.batch_size, prefetch=prefetch, device=learner_device, timeout=1.0)
+    sampler = server.sampler(config.batch_size, prefetch=prefetch, device=learner_device, timeout=_LEARNER_WAIT)
     beta = LinearSchedule(config.beta_start, config.beta_end, config.total_steps)
     target_updates = max(1, config.target_every // config.train_every)
     metrics_file = (out / "metrics.csv").open("w", newline="")
