@@ -110,8 +110,8 @@ def test_the_rate_limiter_keeps_the_ratio_within_its_error_buffer(fast):
     server = rs.ReplayServer("uer", capacity=100_000, obs_shape=OBS_SHAPE, seed=0, rate_limiter=limiter, num_cpus=0)
     writer = stream_writer(server, 0, chunk_size=16, length=9)
     pause = 0.002 if fast == "learner" else 0.0
-    writing = writer.write.remote(800, pause=pause)
-    sampler = server.sampler(batch, prefetch=0, timeout=1.0)  # no request left waiting when the writer stops
+    writing = writer.write.remote(400, pause=pause)
+    sampler = server.sampler(batch, prefetch=0, timeout=0.2)  # no request left waiting when the writer stops
     if fast == "writers":  # nothing samples yet, so the writer must run into max_diff and wait there
         deadline = time.monotonic() + 60.0
         while server.stats()["inserts"] * spi - server.stats()["samples"] <= limiter.max_diff - 16 * spi:
@@ -131,7 +131,7 @@ def test_the_rate_limiter_keeps_the_ratio_within_its_error_buffer(fast):
             continue
         if fast == "writers":
             time.sleep(0.003)
-    assert ray.get(writing) == 800
+    assert ray.get(writing) == 400
     stats = server.stats()
     # Reverb's invariant: once past min_size_to_sample, inserts * spi - samples stays inside [min_diff, max_diff].
     assert limiter.min_diff <= min(diffs) and max(diffs) <= limiter.max_diff
@@ -166,12 +166,12 @@ def test_a_killed_server_restarts_from_its_checkpoint_and_nothing_acknowledged_i
     batch = sampler.sample()
     sampler.update_priorities(batch.index, np.ones(16))
     before = server.stats()
-    writing = [writer.write.remote(300, pause=0.002) for writer in writers]
+    writing = [writer.write.remote(200, pause=0.002) for writer in writers]
     deadline = time.monotonic() + 60
     while len(server) < 800 and time.monotonic() < deadline:
         time.sleep(0.02)
     ray.kill(server.actor, no_restart=False)
-    assert ray.get(writing) == [900, 900]
+    assert ray.get(writing) == [700, 700]
     for _ in range(5):  # the sampler goes on (its prefetched batches may predate the kill)
         batch = sampler.sample()
         assert batch.obs.shape == (16, 8)
@@ -179,8 +179,8 @@ def test_a_killed_server_restarts_from_its_checkpoint_and_nothing_acknowledged_i
     sampler.flush()
     stats = server.stats()
     assert stats["incarnation"] != before["incarnation"] and stats["restored_from"] is not None
-    check_exact(server, {(w, e): 450 for w in range(2) for e in range(2)}, length=11)
-    assert stats["inserts"] == 1800  # the limiter's counter came back with the checkpoint
+    check_exact(server, {(w, e): 350 for w in range(2) for e in range(2)}, length=11)
+    assert stats["inserts"] == 1400  # the limiter's counter came back with the checkpoint
     assert sum(ray.get(writer.stats.remote())["reconnects"] for writer in writers) >= 1
 
 

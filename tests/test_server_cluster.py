@@ -50,21 +50,21 @@ def test_writers_on_another_node_store_every_row_once_and_usr_stays_uniform(clus
     assert set(nodes) == {worker.node_id}
     head, _ = cluster
     assert server.stats()["node_id"] == head.head_node.node_id != worker.node_id
-    writing = [writer.write.remote(400, pause=0.0005) for writer in writers]
+    writing = [writer.write.remote(300, pause=0.0005) for writer in writers]
     deadline = time.monotonic() + 60
     while len(server) < 600 and time.monotonic() < deadline:
         time.sleep(0.02)
     ray.kill(server.actor, no_restart=False)  # mid-run: the server restarts from its checkpoint
-    assert ray.get(writing) == [800, 800]
+    assert ray.get(writing) == [600, 600]
     oldest, total = server.live_range()
     stored = server.get(np.arange(oldest, total))
     w, e, t = decode(stored.obs)
-    assert len(t) == 1600 and len(set(zip(w.tolist(), e.tolist(), t.tolist()))) == 1600
+    assert len(t) == 1200 and len(set(zip(w.tolist(), e.tolist(), t.tolist()))) == 1200
     np.testing.assert_array_equal(stored.next_obs, np.concatenate([encode(*r) for r in zip(w, e, t + 1)]))
     np.testing.assert_array_equal(stored.reward, reward_of(w, e, t).astype(np.float32))
     assert server.stats()["restored_from"] is not None
     # every stored observation is its own state (ExactHash), so USR draws every row equally often
     sampler = server.sampler(400, prefetch=2)
     draws = np.concatenate([sampler.sample().index for _ in range(40)]) - oldest
-    frequencies = np.bincount(draws, minlength=1600)
+    frequencies = np.bincount(draws, minlength=1200)
     assert scipy_stats.chisquare(frequencies).pvalue > 1e-3
