@@ -45,6 +45,7 @@ from importlib import metadata
 import numpy as np
 
 from bench.peers import PEERS, Replaycore
+from replaycore.buffers.registry import NAMES
 from bench.workload import (
     BATCH,
     CAPACITY,
@@ -58,7 +59,7 @@ from bench.workload import (
 
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-KINDS = ("uer", "per", "usr", "usar", "ter", "psr")
+KINDS = NAMES  # every sampler of the table (replaycore.buffers.registry.SAMPLERS)
 N_STEP_PEERS = ("cpprb", "sb3")  # peers with n-step returns (their adapters take n_step)
 CONTINUOUS_KINDS = ("uer", "usr")  # the samplers a continuous-control user picks (usar refuses)
 CONTINUOUS_PEERS = ("cpprb", "sb3")  # peers whose adapters take action_dim

@@ -70,7 +70,7 @@ def index_capacity(request):
     return request.param
 
 
-@pytest.fixture(scope="session", params=["uer", "per", "usr", "usar", "ter", "psr"])
+@pytest.fixture(scope="session", params=list(KINDS))
 def index_buffer(request, index_capacity, index_frames):
     """(kind, adapter) of a full buffer of 16-byte observations: the index structures alone."""
     return request.param, _full(request, request.param, index_capacity, index_frames, INDEX_OBS_SHAPE)

@@ -2,7 +2,7 @@
 
     python -m bench.memory LAYOUT [--transitions 1000000]
 
-LAYOUT is a replaycore kind (uer, per, ter, usr, usar), optionally with "-notrack" (no state
+LAYOUT is a replaycore kind (a short name of replaycore.SAMPLERS: uer, per, ...), optionally with "-notrack" (no state
 keys), or "sb3". Prints one JSON line: RSS before building the buffer, after filling it, and the
 process's peak. `python -m bench.compare_peers --memory` runs it once per layout.
 """

@@ -5,6 +5,7 @@ the priority they entered with), against its count in the buffer."""
 import numpy as np
 
 from replaycore.analysis.qlearning import TabularQLearner
+from replaycore.buffers.priorities import BetaSchedule
 from replaycore.analysis.study import StudyConfig, fill_buffer, prepare_env
 
 config = StudyConfig(transitions=50_000, batches=5_000, seed=0)
@@ -12,15 +13,16 @@ prepared = prepare_env("umaze", config)
 buffer = fill_buffer(prepared, "psr", config.seed)
 mdp, exp = prepared.mdp, prepared.experience
 learner = TabularQLearner(mdp.seen, gamma=config.gamma, learning_rate=config.learning_rate)
+beta = BetaSchedule(0.4, 1.0, config.batches - 1)
 for b in range(config.batches):
-    buffer.beta = 0.4 + 0.6 * b / (config.batches - 1)
+    beta.apply(buffer, b)
     batch = buffer.sample(64)
     i = batch.index
     td = learner.update(mdp.state[i], exp.action[i], exp.reward[i], mdp.next_state[i], exp.terminated[i], None)
     buffer.update_priorities(i, td)
 index = np.arange(buffer.total_added)
 keys = buffer.state_keys(index)
-p = buffer.priorities(index)
+p = buffer.priorities.values(index)
 uniq, sid = np.unique(keys, return_inverse=True)
 n = np.bincount(sid)
 mean_p = np.bincount(sid, p) / n

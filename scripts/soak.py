@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 import replaycore as rc
+from replaycore.buffers.registry import NAMES
 
 
 def rss_mib() -> float:
@@ -96,7 +97,7 @@ def main(argv=None) -> int:
     parser.add_argument("--adds", type=int, default=10_000_000)
     parser.add_argument("--capacity", type=int, default=10_000)
     parser.add_argument("--check-every", type=int, default=500_000)
-    parser.add_argument("--buffers", default="uer,per,ter,usr,usar")
+    parser.add_argument("--buffers", default=",".join(NAMES), help=f"comma-separated (default: {','.join(NAMES)})")
     parser.add_argument("--rss-tolerance-mib", type=float, default=8.0)
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)

@@ -9,6 +9,7 @@ transition against the final table.
 import numpy as np
 
 from replaycore.analysis.qlearning import TabularQLearner
+from replaycore.buffers.priorities import BetaSchedule
 from replaycore.analysis.study import StudyConfig, fill_buffer, prepare_env
 
 for env in ["breakout", "asterix", "lava-hard"]:
@@ -18,9 +19,9 @@ for env in ["breakout", "asterix", "lava-hard"]:
     for sampler in ["per", "uer"]:
         buffer = fill_buffer(prepared, sampler, config.seed)
         learner = TabularQLearner(mdp.seen, config.gamma, config.learning_rate)
+        beta = BetaSchedule(0.4, 1.0, config.batches - 1)
         for b in range(config.batches):
-            if hasattr(buffer, "beta"):
-                buffer.beta = 0.4 + 0.6 * b / (config.batches - 1)
+            beta.apply(buffer, b)
             index = buffer.sample(config.batch_size).index
             td = learner.update(
                 mdp.state[index], exp.action[index], exp.reward[index], mdp.next_state[index], exp.terminated[index]

@@ -278,3 +278,10 @@ def test_reset_empties_the_buffer_and_keeps_its_options():
     buffer.reset()
     assert (buffer.size(), buffer.pos, buffer.full, len(buffer.replaycore_buffer)) == (0, 0, False, 0)
     assert buffer.replaycore_buffer.alpha == 0.2
+
+
+def test_sb3s_n_steps_is_accepted_as_n_step():
+    buffer = UniformReplayBuffer(10, OBS_SPACE, ACTION_SPACE, n_steps=3, gamma=0.9)
+    assert (buffer.replaycore_buffer.n_step, buffer.replaycore_buffer.gamma) == (3, 0.9)
+    with pytest.raises(TypeError, match="n_steps: the same option as n_step; give one of them"):
+        UniformReplayBuffer(10, OBS_SPACE, ACTION_SPACE, n_steps=3, n_step=3)

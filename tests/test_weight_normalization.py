@@ -74,6 +74,6 @@ def test_an_unknown_normalisation_is_refused_by_name():
 
 
 def test_buffers_without_priorities_have_no_normalisation():
-    uniform_mix = rc.make_buffer("ter", capacity=10, obs_shape=(2,), mix_with="uniform")
-    with pytest.raises(AttributeError, match="weight_normalization"):
-        _ = uniform_mix.weight_normalization
+    uniform_mix = rc.make_buffer("ter", capacity=10, obs_shape=(2,), mix_with="uer")
+    assert uniform_mix.priorities is None
+    assert rc.make_buffer("ter", capacity=10, obs_shape=(2,)).priorities.weight_normalization == "memory"

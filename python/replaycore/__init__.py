@@ -1,6 +1,6 @@
 """replaycore: fast replay buffers with a C++ core, and the sampling strategies of
 "Designing Experience Replay Algorithms for Off-Policy RL by Studying their Sampling
-Distributions": UER, PER, TER, USR and USAR, and the thesis's proposed PSR.
+Distributions" (one row each in ``replaycore.SAMPLERS``).
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -8,6 +8,9 @@ from importlib.metadata import PackageNotFoundError, version
 from replaycore.batch import Batch, Transitions
 from replaycore.buffers import (
     BUFFERS,
+    SAMPLERS,
+    BetaSchedule,
+    Priorities,
     PrioritizedReplay,
     PrioritizedStateReplay,
     ReplayBuffer,
@@ -27,6 +30,9 @@ except PackageNotFoundError:  # pragma: no cover
 
 __all__ = [
     "BUFFERS",
+    "SAMPLERS",
+    "BetaSchedule",
+    "Priorities",
     "Batch",
     "ExactHash",
     "PrioritizedReplay",

@@ -14,6 +14,7 @@ from replaycore import _validation as check
 from replaycore._extension import _core
 from replaycore.batch import Batch, Transitions
 from replaycore.buffers.options import OPTIONS, STORAGE_DEFAULTS, options_read_by
+from replaycore.buffers.priorities import Priorities
 from replaycore.encoders import RandomProjection, StateEncoder
 from replaycore.torch_output import TorchBatch, batch_to_torch, resolve_device  # import torch only when used
 
@@ -230,10 +231,10 @@ class ReplayBuffer:
         return batch if target is None else batch_to_torch(batch, target)
 
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
-        """Sets ``p_i = |td_error_i| + eps`` for the sampled ``index`` (PER and TER's mixed part).
+        """Sets ``p_i = |td_error_i| + eps`` for the sampled ``index`` (``priorities.update``).
 
         Accepted and checked by every buffer, so a training loop can call it whatever the
-        buffer; buffers without priorities then change nothing.
+        buffer; buffers without priorities (``priorities is None``) then change nothing.
         """
         self._core.update_priorities(index, td_error)
 
@@ -322,10 +323,20 @@ class ReplayBuffer:
         return self._core.seed
 
     @property
+    def priorities(self) -> Priorities | None:
+        """The priority capability (:class:`~replaycore.buffers.priorities.Priorities`: ``alpha``,
+        ``beta``, ``eps``, ``max_priority``, ``update(index, td_error)``, ``values(index)``) when
+        sampling follows priorities (PER, PSR, TER mixed with PER), else None. Training loops ask
+        it rather than the class; a batch's ``weight`` are importance weights exactly when it is
+        not None."""
+        view = self.__dict__.get("_priorities_view")
+        if view is None and self._core.has_priorities:
+            view = self.__dict__["_priorities_view"] = Priorities(self._core)
+        return view
+
+    @property
     def has_priorities(self) -> bool:
-        """Whether sampling follows priorities (PER; TER with ``mix_with="prioritized"``). Such a
-        buffer has ``beta``, ``max_priority`` and ``priorities()``, and its batches' ``weight``
-        are importance weights; training loops should ask this rather than the class."""
+        """``buffer.priorities is not None``."""
         return self._core.has_priorities
 
     @property

@@ -1,20 +1,5 @@
-"""Linear schedules (epsilon, PER beta)."""
+"""Linear schedules (epsilon, PER beta): :class:`replaycore.schedule.LinearSchedule`, here under its old path."""
 
-from __future__ import annotations
+from replaycore.schedule import LinearSchedule
 
-from dataclasses import dataclass
-
-
-@dataclass(frozen=True)
-class LinearSchedule:
-    """``start`` at step 0, moving linearly to ``end`` at step ``duration``, then constant."""
-
-    start: float
-    end: float
-    duration: int
-
-    def __call__(self, step: int) -> float:
-        if self.duration <= 0 or step >= self.duration:
-            return self.end
-        fraction = max(step, 0) / self.duration
-        return self.start + fraction * (self.end - self.start)
+__all__ = ["LinearSchedule"]

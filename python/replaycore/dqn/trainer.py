@@ -35,7 +35,8 @@ from replaycore.dqn.metrics import CsvLog
 from replaycore.dqn.networks import choose_network, make_network
 from replaycore.dqn.replay_counts import save_replay_counts
 from replaycore.dqn.run_directory import EPISODE_COLUMNS, METRIC_COLUMNS, RunDirectory, RunResult
-from replaycore.dqn.schedule import LinearSchedule
+from replaycore.buffers.priorities import BetaSchedule
+from replaycore.schedule import LinearSchedule
 from replaycore.dqn.timing import LoopTimer
 
 __all__ = ["EPISODE_COLUMNS", "METRIC_COLUMNS", "RunResult", "derived_seed", "resolve_device", "train"]
@@ -184,7 +185,7 @@ class _TrainingLoop:
         )
         self.rng = np.random.default_rng(derived_seed(seed, _ACTIONS))
         self.epsilon = LinearSchedule(config.eps_start, config.eps_end, config.eps_decay_steps)
-        self.beta = LinearSchedule(config.beta_start, config.beta_end, config.total_steps)
+        self.beta = BetaSchedule(config.beta_start, config.beta_end, config.total_steps)
         self.buffer: ReplayBuffer  # made by start_fresh or restore
         self.writer: Any = None  # a TensorBoard SummaryWriter, once open_tensorboard is called
         self.timer = LoopTimer()
@@ -379,8 +380,7 @@ class _TrainingLoop:
         self.loss_count += 1
 
     def _sample(self) -> Batch:
-        if self.buffer.has_priorities:  # PER, PSR and TER mixed with PER anneal their weights' exponent
-            self.buffer.beta = self.beta(self.step)  # type: ignore[attr-defined]
+        self.beta.apply(self.buffer, self.step)  # PER, PSR and TER mixed with PER anneal their weights' exponent
         batch: Batch = self.buffer.sample(self.config.batch_size)
         return batch
 

@@ -16,19 +16,15 @@ import textwrap
 from pathlib import Path
 from typing import Sequence
 
+from replaycore.buffers.registry import NAMES
 from replaycore.experiments.results import SeedBand
 from replaycore.experiments.summary import _buffer_rank
 
 LINE_STYLES = ("-", "--", ":", "-.")
 LEGEND_WIDTH = 48  # characters per legend line; longer labels (many differing settings) wrap
-COLORS = {
-    "uer": "tab:blue",
-    "per": "tab:orange",
-    "ter": "tab:green",
-    "usr": "tab:red",
-    "usar": "tab:purple",
-    "psr": "tab:brown",
-}
+# One colour per sampler, in the table's order (matplotlib's tab10 cycle: uer blue, per orange, ...).
+TAB10 = ("blue", "orange", "green", "red", "purple", "brown", "pink", "gray", "olive", "cyan")
+COLORS = {name: f"tab:{colour}" for name, colour in zip(NAMES, TAB10)}
 
 
 def format_steps(axis) -> None:

@@ -13,6 +13,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 from replaycore import _validation as check
 from replaycore._extension import _core
 from replaycore.buffers.base import ReplayBuffer as CoreReplayBuffer
+from replaycore.buffers.priorities import Priorities
 from replaycore.buffers.registry import check_options
 from replaycore.encoders import StateEncoder
 from replaycore.sb3.infos import truncation_flags
@@ -48,8 +49,8 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
     * ``encoder``: a replaycore encoder, or a factory of one such as ``replaycore.ExactHash`` or
       ``functools.partial(replaycore.RandomProjection, dim=4)``. Prefer a factory with SB3:
       ``model.save()`` pickles ``replay_buffer_kwargs`` and encoder instances do not pickle.
-    * ``n_step`` (default 1) and ``gamma``: n-step returns, as SB3's ``NStepReplayBuffer`` gives
-      them (its ``n_steps``): with ``n_step > 1`` each sample's ``rewards`` is the n-step return,
+    * ``n_step`` (default 1; SB3's ``NStepReplayBuffer`` spelling ``n_steps`` is accepted too) and
+      ``gamma``: n-step returns, as SB3's ``NStepReplayBuffer`` gives them: with ``n_step > 1`` each sample's ``rewards`` is the n-step return,
       ``next_observations`` and ``dones`` are the window's last step's and ``discounts`` is
       ``gamma**m``, which SB3's DQN (and :class:`replaycore.sb3.DQN`) use in the TD target. Pass
       the algorithm's gamma. With ``VecNormalize`` the return is normalized after it is summed.
@@ -68,8 +69,6 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
     """
 
     replaycore_class: ClassVar[type[CoreReplayBuffer]]
-    # Whether the sampler has priorities; replaycore.sb3.DQN then weights the loss and updates them.
-    prioritized: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -90,6 +89,10 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
                 f"{', '.join(derived)}: set from buffer_size, observation_space, action_space and n_envs; "
                 "do not pass them as options"
             )
+        if "n_steps" in options:  # SB3's NStepReplayBuffer's name for n_step
+            if "n_step" in options:
+                raise TypeError("n_steps: the same option as n_step; give one of them")
+            options["n_step"] = options.pop("n_steps")
         check_options(self.replaycore_class, options)
         self.stored_obs_shape, self.stored_obs_dtype = observation_layout(observation_space)
         self.stored_action_shape, self.stored_action_dtype = action_layout(action_space)
@@ -106,6 +109,29 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         # The options minus the encoder, which the replaycore buffer holds (and pickles).
         self.options = options
         self.replaycore_buffer = self._new_replaycore_buffer(encoder)
+
+    @property
+    def priorities(self) -> Priorities | None:
+        """The replaycore buffer's priority capability (``alpha``, ``beta``, ``update``, ...), or
+        None when its sampler keeps no priorities."""
+        return self.replaycore_buffer.priorities
+
+    @property
+    def prioritized(self) -> bool:
+        """Whether sampling follows priorities; :class:`replaycore.sb3.DQN` then weights the loss
+        and updates them."""
+        return self.priorities is not None
+
+    @property
+    def beta(self) -> float | None:
+        """The importance-weight exponent (None without priorities); assign it to anneal it.
+        Assigning it to a buffer without priorities changes nothing, as ``update_priorities`` does."""
+        return None if self.priorities is None else self.priorities.beta
+
+    @beta.setter
+    def beta(self, value: float) -> None:
+        if self.priorities is not None:
+            self.priorities.beta = value
 
     def _new_replaycore_buffer(self, encoder: StateEncoder | None) -> CoreReplayBuffer:
         return self.replaycore_class(

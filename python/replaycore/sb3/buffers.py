@@ -2,20 +2,18 @@
 
 Each is a drop-in ``replay_buffer_class`` for SB3's off-policy algorithms (DQN and QR-DQN
 with Discrete actions; SAC, TD3 and DDPG with Box actions), and a drop-in for
-``stable_baselines3.common.buffers.ReplayBuffer`` in CleanRL-style scripts. Options are those of the replaycore class named in each docstring.
-``SB3_BUFFERS`` follows replaycore's table of buffers (``replaycore.BUFFERS``): a sampler
-without a class below gets a generated one.
+``stable_baselines3.common.buffers.ReplayBuffer`` in CleanRL-style scripts. Options are those
+of the replaycore class named in each docstring. There is one class per row of replaycore's
+table of samplers (``replaycore.SAMPLERS``), and ``SB3_BUFFERS`` maps the rows' short names to
+them, in the table's order (tests/test_registry.py checks both).
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 from replaycore.buffers import (
-    BUFFERS,
+    SAMPLERS,
     PrioritizedReplay,
     PrioritizedStateReplay,
-    ReplayBuffer,
     TopologicalReplay,
     UniformReplay,
     UniformStateActionReplay,
@@ -24,29 +22,13 @@ from replaycore.buffers import (
 from replaycore.sb3.base import ReplaycoreReplayBuffer
 
 
-class _PriorityForwarding(ReplaycoreReplayBuffer):
-    """``prioritized`` and ``beta`` read from the replaycore buffer (``has_priorities``)."""
-
-    @property
-    def prioritized(self) -> bool:  # type: ignore[override]  # SB3 has a plain attribute
-        return self.replaycore_buffer.has_priorities
-
-    @property
-    def beta(self) -> float:
-        return self.replaycore_buffer.beta  # type: ignore[attr-defined]
-
-    @beta.setter
-    def beta(self, value: float) -> None:
-        self.replaycore_buffer.beta = value  # type: ignore[attr-defined]
-
-
 class UniformReplayBuffer(ReplaycoreReplayBuffer):
     """UER (:class:`replaycore.UniformReplay`): every stored transition equally likely."""
 
     replaycore_class = UniformReplay
 
 
-class PrioritizedReplayBuffer(_PriorityForwarding):
+class PrioritizedReplayBuffer(ReplaycoreReplayBuffer):
     """PER (:class:`replaycore.PrioritizedReplay`); options ``alpha``, ``beta``, ``eps``.
 
     Stock SB3 DQN neither weights its loss nor updates priorities: use :class:`replaycore.sb3.DQN`.
@@ -56,10 +38,10 @@ class PrioritizedReplayBuffer(_PriorityForwarding):
     replaycore_class = PrioritizedReplay
 
 
-class TopologicalReplayBuffer(_PriorityForwarding):
+class TopologicalReplayBuffer(ReplaycoreReplayBuffer):
     """TER (:class:`replaycore.TopologicalReplay`); options ``mix_ratio``, ``mix_with``,
     ``n_initial``, ``max_predecessors``, ``encoder``, and PER's for the prioritized part.
-    ``prioritized`` is False with ``mix_with="uniform"``."""
+    ``prioritized`` is False with ``mix_with="uer"``."""
 
     replaycore_class = TopologicalReplay
 
@@ -77,7 +59,7 @@ class UniformStateActionReplayBuffer(ReplaycoreReplayBuffer):
     replaycore_class = UniformStateActionReplay
 
 
-class PrioritizedStateReplayBuffer(_PriorityForwarding):
+class PrioritizedStateReplayBuffer(ReplaycoreReplayBuffer):
     """PSR (:class:`replaycore.PrioritizedStateReplay`): a stored state with probability ∝ (its
     mean ``|δ|`` + ``eps``)^``alpha``, then one of its transitions; options ``alpha``, ``beta``,
     ``eps``, ``encoder``.
@@ -88,17 +70,8 @@ class PrioritizedStateReplayBuffer(_PriorityForwarding):
     replaycore_class = PrioritizedStateReplay
 
 
-def _generated(core_class: type[ReplayBuffer]) -> type[ReplaycoreReplayBuffer]:
-    namespace: dict[str, Any] = {
-        "replaycore_class": core_class,
-        "__doc__": f"{core_class.name.upper()} (:class:`replaycore.{core_class.__name__}`) for SB3.",
-        "__module__": __name__,
-    }
-    return type(f"{core_class.__name__}Buffer", (_PriorityForwarding,), namespace)
-
-
-_WRITTEN: dict[type[ReplayBuffer], type[ReplaycoreReplayBuffer]] = {
-    cls.replaycore_class: cls
+_CLASSES: dict[str, type[ReplaycoreReplayBuffer]] = {
+    cls.replaycore_class.name: cls
     for cls in (
         UniformReplayBuffer,
         PrioritizedReplayBuffer,
@@ -108,11 +81,6 @@ _WRITTEN: dict[type[ReplayBuffer], type[ReplaycoreReplayBuffer]] = {
         PrioritizedStateReplayBuffer,
     )
 }
-
-# Short buffer names (as in replaycore.make_buffer) to SB3 buffer classes, in the table's order.
-SB3_BUFFERS: dict[str, type[ReplaycoreReplayBuffer]] = {
-    name: _WRITTEN.get(core_class) or _generated(core_class) for name, core_class in BUFFERS.items()
-}
-# A generated class is a module attribute under its own name, as a written one is, so that
-# pickle finds it (buffers pickle by class reference).
-globals().update({cls.__name__: cls for cls in SB3_BUFFERS.values() if cls not in _WRITTEN.values()})
+# Short buffer names (as in replaycore.make_buffer) to SB3 buffer classes, in the table's order;
+# a row without a class here fails at import.
+SB3_BUFFERS: dict[str, type[ReplaycoreReplayBuffer]] = {row.name: _CLASSES[row.name] for row in SAMPLERS}
