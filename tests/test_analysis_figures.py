@@ -12,7 +12,7 @@ from matplotlib.transforms import Bbox  # noqa: E402
 from replaycore.analysis import plots  # noqa: E402
 from replaycore.analysis.study import StudyConfig, study_env  # noqa: E402
 
-SAMPLERS = ["uer", "per", "ter", "ter-mix", "usr", "usar"]
+SAMPLERS = ["uer", "per", "ter", "ter-search", "usr", "usar"]
 
 
 @pytest.fixture(scope="module")

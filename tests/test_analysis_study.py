@@ -123,15 +123,14 @@ def test_cli_smoke_run_writes_the_documented_files(tmp_path, capsys):
     out = tmp_path / "out"
     status = cli.main(
         [
-            "--env",
-            "umaze",
-            "breakout",
+            "--envs",
+            "umaze,breakout",
             "--transitions",
             "1500",
             "--batches",
             "60",
-            "--samplers",
-            "uer,per,ter-mix,usr",
+            "--buffers",
+            "uer,per,ter,usr",
             "--out",
             str(out),
             "--no-progress",
@@ -145,7 +144,7 @@ def test_cli_smoke_run_writes_the_documented_files(tmp_path, capsys):
     assert {(r["env"], r["sampler"], r["kind"]) for r in rows} == {
         (e, s, k)
         for e in ("umaze", "breakout")
-        for s in ("uer", "per", "ter-mix", "usr")
+        for s in ("uer", "per", "ter", "usr")
         for k in ("transition", "state", "state_action")
     }
     for row in rows:
@@ -215,11 +214,32 @@ def test_the_replaycore_command_line_has_analyze():
 
     args = build_parser().parse_args(["analyze", "--transitions", "10", "--out", "somewhere"])
     assert args.run is cli.run and args.transitions == 10 and str(args.out) == "somewhere"
-    assert args.env == ["umaze", "lava-easy", "breakout"] and args.samplers == [
-        "uer",
-        "per",
-        "ter",
-        "ter-mix",
-        "usr",
-        "usar",
-    ]
+    assert args.env == ["umaze", "lava-easy", "breakout"]
+    assert args.samplers == ["uer", "per", "ter", "ter-search", "usr", "usar", "psr"]
+    # The earlier spellings: --env with names apart, --samplers, and ter-mix for the library's TER.
+    earlier = build_parser().parse_args(["analyze", "--env", "umaze", "breakout", "--samplers", "ter-mix,uer"])
+    assert (earlier.env, earlier.samplers) == (["umaze", "breakout"], ["ter", "uer"])
+
+
+def test_the_study_and_its_command_share_one_vocabulary_and_one_set_of_defaults():
+    import dataclasses
+
+    import replaycore as rc
+    from replaycore.analysis.study import SAMPLERS, VARIANTS, StudyConfig
+    from replaycore.buffers.options import DEFAULTS
+    from replaycore.cli import build_parser
+
+    # Every library buffer under its own name with its defaults; variants have names of their own.
+    assert {name: SAMPLERS[name] for name in rc.BUFFERS} == {name: (name, {}) for name in rc.BUFFERS}
+    assert set(SAMPLERS) == set(rc.BUFFERS) | set(VARIANTS)
+    assert VARIANTS["ter-search"] == ("ter", {"mix_ratio": 0.0, "max_predecessors": 3})
+    args = build_parser().parse_args(["analyze"])
+    for field in dataclasses.fields(StudyConfig):
+        if hasattr(args, field.name):
+            assert getattr(args, field.name) == field.default, field.name
+    assert StudyConfig().gamma == DEFAULTS["gamma"]
+    for bad in (True, 1.5, "3"):
+        with pytest.raises(TypeError, match="batches: expected an integer"):
+            StudyConfig(batches=bad)
+    with pytest.raises(ValueError, match="batches: expected an integer >= 1, got 0"):
+        StudyConfig(batches=0)

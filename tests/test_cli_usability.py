@@ -187,10 +187,11 @@ def test_the_sb3_integration_without_stable_baselines3_names_the_extra():
 @pytest.mark.parametrize("name", ["lava-eazy", "MiniGrid-Emtpy-5x5-v0"])
 def test_an_unknown_env_fails_in_one_line_before_any_output(tmp_path, capsys, command, name):
     out = tmp_path / "out"
-    arguments = ["--env", name, "--out", str(out)] + (["--buffer", "uer"] if command == "train" else [])
+    flag = "--env" if command == "train" else "--envs"  # one run's env; the study's envs
+    arguments = [flag, name, "--out", str(out)] + (["--buffer", "uer"] if command == "train" else [])
     assert main([command, *arguments]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"error: --env: unknown environment {name!r}")
+    assert len(lines) == 1 and lines[0].startswith(f"error: {flag}: unknown environment {name!r}")
     assert all(short in lines[0] for short in ENV_NAMES)
     assert not out.exists()
 

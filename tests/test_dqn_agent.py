@@ -175,7 +175,7 @@ def test_train_config_checks_and_overrides():
         config.replace(learning_rate=1.0)
     with pytest.raises(ValueError, match="key=value"):
         config.with_overrides(["lr"])
-    with pytest.raises(ValueError, match="batch_size: expected a positive integer, got 0"):
+    with pytest.raises(ValueError, match="batch_size: expected an integer >= 1, got 0"):
         TrainConfig(batch_size=0)
     with pytest.raises(ValueError, match="gamma"):
         TrainConfig(gamma=1.5)

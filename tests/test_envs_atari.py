@@ -47,7 +47,7 @@ def test_sticky_actions_are_the_ale_option():
     assert env.reset(seed=0)[0].shape == (84, 84)
     with pytest.raises(ValueError, match=r"sticky_actions: expected a probability in \[0, 1\], got 1.5"):
         make_atari_env("breakout", sticky_actions=1.5)
-    with pytest.raises(ValueError, match="frame_stack: expected a positive integer, got 0"):
+    with pytest.raises(ValueError, match="frame_stack: expected an integer >= 1, got 0"):
         make_atari_env("breakout", frame_stack=0)
 
 

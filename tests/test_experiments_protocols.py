@@ -88,3 +88,23 @@ def test_cpu_schaul_is_cpu_with_schauls_per():
         assert c.buffer_options["per"] == {"eps": 1e-6}
         assert (c.priority_error_max, c.priority_error_units, c.weight_normalization) == (None, "scaled", "memory")
         assert c.replace(buffer_options=config_for("cpu", env, "uer").buffer_options) == config_for("cpu", env, "uer")
+
+
+def test_every_protocol_resolves_to_the_configs_its_stored_runs_were_written_with():
+    # tests/data/protocol_configs.json: each (protocol, family, buffer)'s TrainConfig, as the runs
+    # under results/ state them; a resumed run refuses a config that differs from its config.json.
+    import json
+    from pathlib import Path
+
+    from replaycore.buffers.registry import NAMES
+    from replaycore.experiments.protocols import PROTOCOLS
+
+    stored = json.loads((Path(__file__).parent / "data" / "protocol_configs.json").read_text())
+    resolved = {
+        f"{name}/{env}/{buffer}": config_for(name, env, buffer).to_dict()
+        for name, protocol in PROTOCOLS.items()
+        for family, env in (("minigrid", "lava-hard"), ("minatar", "breakout"))
+        if family in protocol.configs
+        for buffer in NAMES
+    }
+    assert resolved == stored

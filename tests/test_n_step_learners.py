@@ -12,7 +12,7 @@ from replaycore.dqn import TrainConfig, train
 def test_train_config_n_step_is_checked_and_set_by_overrides():
     assert TrainConfig().n_step == 1
     assert TrainConfig().with_overrides(["n_step=3"]).n_step == 3
-    with pytest.raises(ValueError, match="n_step: expected a positive integer, got 0"):
+    with pytest.raises(ValueError, match="n_step: expected an integer >= 1, got 0"):
         TrainConfig(n_step=0)
 
 

@@ -90,3 +90,64 @@ def test_the_sb3_buffers_name_the_buffers_that_take_an_option():
     space = gym.spaces.Box(0, 1, (2,), np.float32)
     with pytest.raises(TypeError, match=r"^alpha: usr \(UniformStateReplay\) .* alpha is an option of per, ter, psr$"):
         sb3.UniformStateReplayBuffer(16, space, gym.spaces.Discrete(2), alpha=0.5)
+
+
+def test_every_row_is_exported_by_its_class_name():
+    import replaycore.buffers as buffers
+
+    assert rc.BUFFERS == {row.name: row.cls for row in rc.SAMPLERS}
+    for row in rc.SAMPLERS:
+        assert row.core in _core.SAMPLERS and row.summary and row.label == row.name.upper()
+        for module in (rc, buffers):
+            assert getattr(module, row.cls.__name__) is row.cls and row.cls.__name__ in module.__all__
+
+
+def test_every_page_and_description_that_lists_the_samplers_lists_them_all():
+    root = README.parent
+    texts = {
+        "docs/index.md": (root / "docs" / "index.md").read_text(),
+        "mkdocs.yml": (root / "mkdocs.yml").read_text().split("site_description:")[1].splitlines()[0],
+        "pyproject.toml": re.search(r'^description = "(.*)"', (root / "pyproject.toml").read_text(), re.M).group(1),
+    }
+    for where, text in texts.items():
+        for row in rc.SAMPLERS:
+            assert f"({row.label})" in text, (where, row.name)
+    soak = (root / "docs" / "reliability.md").read_text().split("## Soak")[1].split("## ")[0]
+    integrations = (root / "docs" / "integrations.md").read_text()
+    guide = (root / "docs" / "guide" / "samplers.md").read_text()
+    for row in rc.SAMPLERS:
+        assert re.search(rf"^\| {row.name} \| 10,000,000 \|", soak, re.M), row.name
+        assert f"| `{row.cls.__name__}` ({row.label}) | `{row.cls.__name__}Buffer` |" in integrations, row.name
+        assert f"| `{row.name}` | `{row.cls.__name__}` |" in guide, row.name
+
+
+@pytest.mark.parametrize("command", ["train", "sweep", "analyze"])
+def test_every_command_names_every_sampler_in_its_help(command, capsys):
+    pytest.importorskip("gymnasium")
+    from replaycore.cli import main
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    for row in rc.SAMPLERS:
+        assert re.search(rf"\b{row.name}\b", help_text), (command, row.name)
+
+
+def test_the_plots_soak_and_benchmarks_take_every_row():
+    import importlib.util
+    import sys
+
+    from replaycore.experiments.plots import COLORS
+
+    assert list(COLORS) == list(rc.BUFFERS) and len(set(COLORS.values())) == len(COLORS)
+    sys.path.insert(0, str(README.parent))
+    try:
+        from bench.compare_peers import KINDS
+
+        assert set(KINDS) == set(rc.BUFFERS)
+    finally:
+        sys.path.remove(str(README.parent))
+    spec = importlib.util.spec_from_file_location("soak", README.parent / "scripts" / "soak.py")
+    soak = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(soak)
+    assert soak.NAMES == tuple(rc.BUFFERS)

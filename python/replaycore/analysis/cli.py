@@ -25,9 +25,6 @@ from replaycore.env_names import ENV_CHOICES
 from replaycore.observation_modes import OBSERVATIONS
 
 DEFAULT_ENVS = ("umaze", "lava-easy", "breakout")
-DEFAULT_SAMPLERS = "uer,per,ter,ter-mix,usr,usar"
-DEFAULT_TRANSITIONS = 50_000
-DEFAULT_BATCHES = 5_000
 DESCRIPTION = (
     "Fills a buffer per environment with random-exploration experience, replays it with every "
     "sampler into a tabular Q-learner, and writes sorted replay frequencies, entropies and value "
@@ -36,57 +33,88 @@ DESCRIPTION = (
 
 
 def _samplers(text: str) -> list[str]:
-    from replaycore.analysis.study import SAMPLERS
+    from replaycore.analysis.study import SAMPLERS, sampler_name
 
-    names = [name.strip().lower() for name in text.split(",") if name.strip()]
-    unknown = [name for name in names if name not in SAMPLERS]
-    if unknown or not names:
+    try:
+        names = [sampler_name(name.strip().lower()) for name in text.split(",") if name.strip()]
+    except ValueError:
+        names = []
+    if not names:
         raise argparse.ArgumentTypeError(f"expected a comma-separated subset of {','.join(SAMPLERS)}, got {text!r}")
     return list(dict.fromkeys(names))
 
 
+def _envs(text: str) -> list[str]:
+    return [name.strip() for name in text.split(",") if name.strip()]
+
+
+class _EnvNames(argparse.Action):
+    """``--envs a,b`` as the other commands take it; ``--env a b`` (this command's earlier
+    spelling) is accepted too."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        setattr(namespace, self.dest, [name for value in values for name in _envs(value)])
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from replaycore.analysis.study import SAMPLERS, VARIANTS, StudyConfig
+
+    defaults = StudyConfig()  # the study's defaults live there
     parser.add_argument(
+        "--envs",
         "--env",
+        dest="env",
         nargs="+",
+        action=_EnvNames,
         default=list(DEFAULT_ENVS),
-        metavar="NAME",
-        help=f"environments: {ENV_CHOICES} (default: {' '.join(DEFAULT_ENVS)})",
+        metavar="NAMES",
+        help=f"comma-separated environments: {ENV_CHOICES} (default: {','.join(DEFAULT_ENVS)})",
     )
     parser.add_argument(
+        "--buffers",
         "--samplers",
+        dest="samplers",
         type=_samplers,
-        default=_samplers(DEFAULT_SAMPLERS),
-        help=f"comma-separated (default: {DEFAULT_SAMPLERS}); ter = search only, ter-mix = half PER",
+        default=list(SAMPLERS),
+        help=f"comma-separated samplers (default: {','.join(SAMPLERS)}): every buffer with its defaults, and "
+        + "; ".join(f"{name} = {buffer} with {options}" for name, (buffer, options) in VARIANTS.items()),
     )
     parser.add_argument(
         "--transitions",
         type=positive_int,
-        default=DEFAULT_TRANSITIONS,
-        help=f"random-exploration transitions per environment (default: {DEFAULT_TRANSITIONS})",
+        default=defaults.transitions,
+        help=f"random-exploration transitions per environment (default: {defaults.transitions})",
     )
     parser.add_argument(
         "--batches",
         type=positive_int,
-        default=DEFAULT_BATCHES,
-        help=f"batches drawn by each sampler (default: {DEFAULT_BATCHES})",
+        default=defaults.batches,
+        help=f"batches drawn by each sampler (default: {defaults.batches})",
     )
-    parser.add_argument("--batch-size", type=positive_int, default=64, help="transitions per batch (default: 64)")
     parser.add_argument(
-        "--seed", type=int, default=0, help="seed of the data, the buffers and the encoder (default: 0)"
+        "--batch-size",
+        type=positive_int,
+        default=defaults.batch_size,
+        help=f"transitions per batch (default: {defaults.batch_size})",
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=defaults.seed,
+        help=f"seed of the data, the buffers and the encoder (default: {defaults.seed})",
     )
     parser.add_argument("--out", type=Path, default=Path("analysis"), help="output directory (default: ./analysis)")
     parser.add_argument(
         "--observation",
         choices=OBSERVATIONS,
-        default="symbolic",
+        default=defaults.observation,
         help="symbolic (default, fast), image (the paper protocol's 40x40x3) or planes (the cpu "
         "protocol's one-hot grid); with --encoder exact all give the same state partition",
     )
     parser.add_argument(
         "--encoder",
         choices=("exact", "projection"),
-        default="exact",
+        default=defaults.encoder,
         help="state keys: exact byte hash (default) or the thesis's random projection",
     )
     parser.add_argument(
@@ -99,10 +127,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="scale PER's tabular updates by its importance weights (off by default)",
     )
-    parser.add_argument("--learning-rate", type=float, default=0.5, help="tabular Q step size (default: 0.5)")
-    parser.add_argument("--gamma", type=float, default=0.99, help="discount (default: 0.99)")
     parser.add_argument(
-        "--evaluations", type=positive_int, default=20, help="value-propagation checkpoints per sampler (default: 20)"
+        "--learning-rate",
+        type=float,
+        default=defaults.learning_rate,
+        help=f"tabular Q step size (default: {defaults.learning_rate})",
+    )
+    parser.add_argument("--gamma", type=float, default=defaults.gamma, help=f"discount (default: {defaults.gamma})")
+    parser.add_argument(
+        "--evaluations",
+        type=positive_int,
+        default=defaults.evaluations,
+        help=f"value-propagation checkpoints per sampler (default: {defaults.evaluations})",
     )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
@@ -126,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
 
     message = unknown_env_message(args.env)
     if message:  # before any output exists
-        print(f"error: --env: {message}", file=sys.stderr)
+        print(f"error: --envs: {message}", file=sys.stderr)
         return 2
 
     config = StudyConfig(

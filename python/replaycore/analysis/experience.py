@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from replaycore._validation import positive_int
+
 if TYPE_CHECKING:  # pragma: no cover - gymnasium is imported where an env is used, not on import
     import gymnasium as gym
 
@@ -59,8 +61,7 @@ def collect_random_experience(
     budget; its last transition is then neither terminated nor truncated. ``progress(n)`` is
     called with the number of new transitions every 1,000 steps and at the end.
     """
-    if not isinstance(num_transitions, (int, np.integer)) or num_transitions < 1:
-        raise ValueError(f"num_transitions: expected a positive integer, got {num_transitions!r}")
+    num_transitions = positive_int("num_transitions", num_transitions)
     from gymnasium.spaces import Discrete
 
     if not isinstance(env.action_space, Discrete):

@@ -34,21 +34,33 @@ from replaycore.analysis.distributions import KINDS, DistributionStats, describe
 from replaycore.analysis.empirical_mdp import EmpiricalMDP
 from replaycore.analysis.experience import Experience, collect_random_experience
 from replaycore.analysis.qlearning import TabularQLearner
-from replaycore.buffers.priorities import PriorityMembers
+from replaycore._validation import positive_int
+from replaycore.buffers.options import DEFAULTS
+from replaycore.buffers.priorities import BetaSchedule
 from replaycore.observation_modes import check_observation
 
-# Sampler name -> (buffer name, options). "ter" is TER's search alone, with 3 predecessors per
-# expanded node as in the TER code's pure-TER config (rs.gin); "ter-mix" mixes half of each
-# batch from PER with 1 predecessor, as in its PER-mixed config (maxp_1_rs.gin).
-SAMPLERS: dict[str, tuple[str, dict]] = {
-    "uer": ("uer", {}),
-    "per": ("per", {}),
-    "ter": ("ter", {"mix_ratio": 0.0, "max_predecessors": 3}),
-    "ter-mix": ("ter", {"mix_ratio": 0.5, "mix_with": "prioritized", "max_predecessors": 1}),
-    "usr": ("usr", {}),
-    "usar": ("usar", {}),
-    "psr": ("psr", {}),
-}
+# The study's samplers: sampler name -> (buffer name, options). Every buffer of the library's
+# table with its defaults, under its short name ("ter": half of each batch from PER, one
+# predecessor per expanded node, as in the TER code's PER-mixed config maxp_1_rs.gin), and one
+# variant after its buffer: "ter-search", TER's search alone (mix_ratio 0) with 3 predecessors
+# per expanded node, as in the TER code's pure-TER config (rs.gin).
+VARIANTS: dict[str, tuple[str, dict]] = {"ter-search": ("ter", {"mix_ratio": 0.0, "max_predecessors": 3})}
+SAMPLERS: dict[str, tuple[str, dict]] = {}
+for _row in rc.SAMPLERS:
+    SAMPLERS[_row.name] = (_row.name, {})
+    SAMPLERS.update({name: variant for name, variant in VARIANTS.items() if variant[0] == _row.name})
+# Earlier names, still accepted: "ter-mix" was the library's TER.
+ALIASES: dict[str, str] = {"ter-mix": "ter"}
+
+
+def sampler_name(name: str) -> str:
+    """The study's name of a sampler given by name or alias; ValueError naming the known ones otherwise."""
+    name = ALIASES.get(name, name)
+    if name not in SAMPLERS:
+        raise ValueError(f"sampler: expected one of {', '.join(SAMPLERS)}, got {name!r}")
+    return name
+
+
 DEFAULT_ROLLOUT_STEPS = 1000  # greedy rollout cap for environments without a time limit
 
 Progress = Callable[[int], None]
@@ -56,14 +68,14 @@ Progress = Callable[[int], None]
 
 @dataclass
 class StudyConfig:
-    """Knobs of the offline study (the CLI's defaults live in :mod:`replaycore.analysis.cli`)."""
+    """Knobs of the offline study; ``replaycore analyze`` takes its defaults from here."""
 
-    transitions: int = 20_000
-    batches: int = 2_000
+    transitions: int = 50_000
+    batches: int = 5_000
     batch_size: int = 64
     seed: int = 0
-    gamma: float = 0.99
-    learning_rate: float = 0.5
+    gamma: float = DEFAULTS["gamma"]
+    learning_rate: float = 0.5  # the tabular learner's step size
     evaluations: int = 20
     observation: str = "symbolic"
     encoder: str = "exact"  # "exact" (ExactHash) or "projection" (RandomProjection, as in the thesis)
@@ -72,9 +84,7 @@ class StudyConfig:
 
     def __post_init__(self) -> None:
         for name in ("transitions", "batches", "batch_size", "evaluations"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+            setattr(self, name, positive_int(name, getattr(self, name)))
         if self.encoder not in ("exact", "projection"):
             raise ValueError(f"encoder: expected 'exact' or 'projection', got {self.encoder!r}")
         check_observation(self.observation)
@@ -184,9 +194,7 @@ def prepare_env(name: str, config: StudyConfig, progress: Progress | None = None
 
 def fill_buffer(prepared: PreparedEnv, sampler: str, seed: int) -> rc.ReplayBuffer:
     """A fresh buffer of ``sampler`` holding the whole data set, oldest first."""
-    if sampler not in SAMPLERS:
-        raise ValueError(f"sampler: expected one of {', '.join(SAMPLERS)}, got {sampler!r}")
-    buffer_name, options = SAMPLERS[sampler]
+    buffer_name, options = SAMPLERS[sampler_name(sampler)]
     exp = prepared.experience
     buffer = rc.make_buffer(
         buffer_name,
@@ -205,6 +213,7 @@ def run_sampler(
     prepared: PreparedEnv, sampler: str, config: StudyConfig, progress: Progress | None = None
 ) -> SamplerResult:
     """Replays the prepared data with one sampler; see the module docstring."""
+    sampler = sampler_name(sampler)
     started = time.perf_counter()
     buffer = fill_buffer(prepared, sampler, config.seed)
     mdp, exp = prepared.mdp, prepared.experience
@@ -215,8 +224,8 @@ def run_sampler(
     checkpoints = np.unique(np.linspace(0, config.batches, config.evaluations + 1).astype(int))
     goal_rate = np.full(checkpoints.size, np.nan)
     value_error = np.empty(checkpoints.size)
-    # PER and mixed TER anneal beta; a pure TER buffer has the member but samples without it.
-    annealed = buffer if isinstance(buffer, PriorityMembers) and buffer.has_priorities else None
+    # Samplers with priorities (PER, PSR, TER mixed with PER) anneal beta from 0.4 to 1 over the batches.
+    beta = BetaSchedule(0.4, 1.0, max(config.batches - 1, 1))
     next_checkpoint = 0
     report_every = max(config.batches // 100, 1)
 
@@ -232,8 +241,7 @@ def run_sampler(
             next_checkpoint += 1
         if b == config.batches:
             break
-        if annealed is not None:
-            annealed.beta = 0.4 + 0.6 * b / max(config.batches - 1, 1)
+        beta.apply(buffer, b)
         batch = buffer.sample(config.batch_size)
         index = batch.index  # live indices; with no eviction, index i is row i of the data
         if b == 0 and not np.array_equal(buffer.state_keys(index), mdp.keys[mdp.state[index]]):

@@ -11,6 +11,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from replaycore import _validation as check
+from replaycore.buffers.options import DEFAULTS, OPTIONS
 from replaycore.observation_modes import check_observation
 
 OPTIMIZERS = ("adam", "rmsprop")
@@ -19,7 +21,7 @@ NETWORKS = ("auto", "nature", "minatar", "mlp")
 # any live transition could get (as in Schaul et al. 2016); "batch", the largest weight among
 # the batch's prioritized rows (pfrl's default, which the TER code uses). The buffer applies it
 # (its ``weight_normalization`` option), so TER normalises its PER rows over themselves.
-WEIGHT_NORMALIZATIONS = ("memory", "batch")
+WEIGHT_NORMALIZATIONS = OPTIONS["weight_normalization"].choices
 # The units of the TD errors that priorities are computed from: "scaled", the learner's
 # (rewards times reward_scale); "env", the environment's own (the TD error divided by
 # reward_scale), so that priority_error_max and the buffer's eps are in reward units, as in the
@@ -35,9 +37,9 @@ class TrainConfig:
     batch_size: int = 64
     train_every: int = 4  # one gradient update every this many env steps
     target_every: int = 1_000  # hard target copy every this many env steps
-    gamma: float = 0.99
+    gamma: float = DEFAULTS["gamma"]
     # n-step returns: the buffer's n_step (its gamma is the one above); 1 is one-step DQN.
-    n_step: int = 1
+    n_step: int = DEFAULTS["n_step"]
     lr: float = 3e-4
     optimizer: str = "adam"
     # Extra keyword arguments of the torch optimizer (e.g. RMSprop's alpha, eps, centered).
@@ -50,14 +52,14 @@ class TrainConfig:
     eps_start: float = 1.0
     eps_end: float = 0.01
     eps_decay_steps: int = 50_000  # linear from eps_start to eps_end over these steps
-    beta_start: float = 0.4  # PER / TER importance exponent, annealed linearly ...
+    beta_start: float = DEFAULTS["beta"]  # PER / TER importance exponent, annealed linearly ...
     beta_end: float = 1.0  # ... to this value at total_steps
     # Prioritized buffers only (PER, PSR, TER's mixed part). Priorities are computed from
     # min(|td_error|, this), the TD error in priority_error_units; None: no clipping. pfrl's
     # PrioritizedReplayBuffer, which the TER code uses, clips at 1.
     priority_error_max: float | None = None
     priority_error_units: str = "scaled"  # one of PRIORITY_ERROR_UNITS
-    weight_normalization: str = "memory"  # one of WEIGHT_NORMALIZATIONS
+    weight_normalization: str = DEFAULTS["weight_normalization"]  # one of WEIGHT_NORMALIZATIONS
     # Constructor options per buffer name, e.g. {"ter": {"mix_ratio": 0.5}}; other buffers get none.
     buffer_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     network: str = "auto"
@@ -99,17 +101,11 @@ class TrainConfig:
             "n_step",
         )
         for name in positive:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+            check.positive_int(name, getattr(self, name))
         for name in ("learning_starts", "eps_decay_steps"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ValueError(f"{name}: expected an integer >= 0, got {value!r}")
-        if self.checkpoint_every is not None and (
-            not isinstance(self.checkpoint_every, int) or self.checkpoint_every < 1
-        ):
-            raise ValueError(f"checkpoint_every: expected a positive integer or None, got {self.checkpoint_every!r}")
+            check.integer(name, getattr(self, name), minimum=0)
+        if self.checkpoint_every is not None:
+            check.positive_int("checkpoint_every", self.checkpoint_every)
         for name in ("gamma", "eps_start", "eps_end", "eval_epsilon"):
             value = getattr(self, name)
             if not 0.0 <= float(value) <= 1.0:

@@ -23,6 +23,7 @@ from typing import Any
 import gymnasium as gym
 
 from replaycore._extras import require
+from replaycore._validation import positive_int
 
 # Machado et al. (2018), "Revisiting the Arcade Learning Environment", and the v5 default.
 DEFAULT_STICKY_ACTIONS = 0.25
@@ -54,8 +55,7 @@ def make_atari_env(
     ale_py = require("ale_py", f"the environment {name!r}")
     if not isinstance(sticky_actions, (int, float)) or not 0.0 <= sticky_actions <= 1.0:
         raise ValueError(f"sticky_actions: expected a probability in [0, 1], got {sticky_actions!r}")
-    if not isinstance(frame_stack, int) or isinstance(frame_stack, bool) or frame_stack < 1:
-        raise ValueError(f"frame_stack: expected a positive integer, got {frame_stack!r}")
+    frame_stack = positive_int("frame_stack", frame_stack)
     gym.register_envs(ale_py)
     env_id = atari_id(name)
     env = gym.make(env_id, frameskip=1, repeat_action_probability=float(sticky_actions), **ale_options)

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from replaycore._validation import positive_int
 from replaycore.observation_modes import check_observation
 
 # '#' wall, '.' floor, 'S' start, 'G' goal. The U's opening faces the bottom corridor.
@@ -92,8 +93,7 @@ class UMazeEnv(gym.Env):
         render_mode: str | None = None,
     ) -> None:
         check_observation(observation)
-        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise ValueError(f"max_steps: expected a positive integer, got {max_steps!r}")
+        max_steps = positive_int("max_steps", max_steps)
         self.grid, self.start, self.goal = parse_layout(layout)
         self.observation_mode = observation
         self.max_steps = int(max_steps)

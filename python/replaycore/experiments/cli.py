@@ -145,13 +145,7 @@ def register(subparsers) -> None:
         plot.add_argument(
             "--out", type=Path, default=None, help="where to write the figure and tables (default: the first DIR)"
         )
-        plot.add_argument(
-            "--threshold",
-            type=float,
-            default=None,
-            help="return level for 'first step >= threshold' (default: halfway between the lowest "
-            "and highest mean return of each environment)",
-        )
+        add_threshold(plot, halfway=True)
         plot.add_argument("--format", default="png", help="figure format (default: png)")
         plot.set_defaults(run=run_plot)
         requires_extra(plot, "analysis", ("matplotlib",))
@@ -180,9 +174,7 @@ def _register_results(subparsers) -> None:
     )
     report.add_argument("results", type=Path, help="a results tree (replaycore collect) or a sweep's directory")
     report.add_argument("--out", type=Path, required=True, help="where to write the figures and tables")
-    report.add_argument(
-        "--threshold", type=float, default=0.0, help="return level for 'first step mean >= threshold' (default: 0)"
-    )
+    add_threshold(report)
     report.add_argument("--format", default="png", help="figure format (default: png)")
     report.add_argument(
         "--envs", type=csv_list, default=None, help="comma-separated environments to report (default: all in RESULTS)"
@@ -246,6 +238,28 @@ def _device_message(device: str) -> str | None:
     except ValueError as error:
         return str(error)
     return None
+
+
+def add_threshold(parser: argparse.ArgumentParser, halfway: bool = False) -> None:
+    """``--threshold``, with one default for every command that takes it."""
+
+    def level(text: str) -> float | None:
+        if halfway and text == "halfway":
+            return None
+        try:
+            return float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a number{' or halfway' if halfway else ''}, got {text!r}"
+            ) from None
+
+    parser.add_argument(
+        "--threshold",
+        type=level,
+        default=0.0,
+        help="return level for 'first step mean >= threshold' (default: 0"
+        + ("; halfway: halfway between the lowest and highest mean return of each environment)" if halfway else ")"),
+    )
 
 
 def _check_buffers(names: list[str]) -> None:

@@ -13,6 +13,7 @@ import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, Callable, Sequence
 
+from replaycore._validation import positive_int
 from replaycore.experiments.grid import RunSpec
 from replaycore.experiments.worker import run_spec
 
@@ -29,8 +30,7 @@ def default_workers(threads_per_run: int = 1) -> int:
 def run_local(
     specs: Sequence[RunSpec], *, workers: int = 1, on_result: Callable[[dict[str, Any]], None] | None = None
 ) -> list[dict[str, Any]]:
-    if workers < 1:
-        raise ValueError(f"workers: expected a positive integer, got {workers}")
+    workers = positive_int("workers", workers)
     results: list[dict[str, Any]] = []
     if workers == 1:
         for spec in specs:
