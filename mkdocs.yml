@@ -2,7 +2,7 @@
 # installed); `mkdocs serve` for a local preview. The API reference is generated from the
 # docstrings by mkdocstrings.
 site_name: replaycore
-site_description: "Fast replay buffers with a C++ core: uniform (UER), prioritized (PER), topological (TER), uniform state (USR), uniform state-action (USAR) and prioritized state (PSR) replay"
+site_description: Fast replay buffers with a C++ core, and the transition, priority, topological and state-based samplers of a study of their sampling distributions
 docs_dir: docs
 strict: true
 theme:

@@ -210,12 +210,13 @@ def test_aggregate_combines_runs(tmp_path):
 
 
 def test_the_replaycore_command_line_has_analyze():
+    from replaycore.analysis.study import SAMPLERS
     from replaycore.cli import build_parser
 
     args = build_parser().parse_args(["analyze", "--transitions", "10", "--out", "somewhere"])
     assert args.run is cli.run and args.transitions == 10 and str(args.out) == "somewhere"
     assert args.env == ["umaze", "lava-easy", "breakout"]
-    assert args.samplers == ["uer", "per", "ter", "ter-search", "usr", "usar", "psr"]
+    assert args.samplers == list(SAMPLERS)  # every sampler (tested below: the buffers and the variants)
     # The earlier spellings: --env with names apart, --samplers, and ter-mix for the library's TER.
     earlier = build_parser().parse_args(["analyze", "--env", "umaze", "breakout", "--samplers", "ter-mix,uer"])
     assert (earlier.env, earlier.samplers) == (["umaze", "breakout"], ["ter", "uer"])

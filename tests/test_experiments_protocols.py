@@ -96,15 +96,8 @@ def test_every_protocol_resolves_to_the_configs_its_stored_runs_were_written_wit
     import json
     from pathlib import Path
 
-    from replaycore.buffers.registry import NAMES
-    from replaycore.experiments.protocols import PROTOCOLS
-
     stored = json.loads((Path(__file__).parent / "data" / "protocol_configs.json").read_text())
-    resolved = {
-        f"{name}/{env}/{buffer}": config_for(name, env, buffer).to_dict()
-        for name, protocol in PROTOCOLS.items()
-        for family, env in (("minigrid", "lava-hard"), ("minatar", "breakout"))
-        if family in protocol.configs
-        for buffer in NAMES
-    }
-    assert resolved == stored
+    assert len(stored) == 42  # every protocol's families, each with the six buffers the runs used
+    for key, config in stored.items():
+        protocol, env, buffer = key.split("/")
+        assert config_for(protocol, env, buffer).to_dict() == config, key

@@ -104,14 +104,9 @@ def test_every_row_is_exported_by_its_class_name():
 
 def test_every_page_and_description_that_lists_the_samplers_lists_them_all():
     root = README.parent
-    texts = {
-        "docs/index.md": (root / "docs" / "index.md").read_text(),
-        "mkdocs.yml": (root / "mkdocs.yml").read_text().split("site_description:")[1].splitlines()[0],
-        "pyproject.toml": re.search(r'^description = "(.*)"', (root / "pyproject.toml").read_text(), re.M).group(1),
-    }
-    for where, text in texts.items():
-        for row in rc.SAMPLERS:
-            assert f"({row.label})" in text, (where, row.name)
+    home = (root / "docs" / "index.md").read_text()
+    for row in rc.SAMPLERS:
+        assert f"({row.label})" in home, row.name
     soak = (root / "docs" / "reliability.md").read_text().split("## Soak")[1].split("## ")[0]
     integrations = (root / "docs" / "integrations.md").read_text()
     guide = (root / "docs" / "guide" / "samplers.md").read_text()

@@ -11,6 +11,7 @@
 // version 4. Version 3 files (the block without the weight normalisation, which is then
 // "memory") and version 2 files written with n-step options, which carry them after the
 // index parts (how version 2 added them), still load.
+#include <algorithm>
 #include <memory>
 
 #include "exact_hash.hpp"
@@ -23,9 +24,10 @@ namespace replaycore {
 namespace {
 // The options of option_specs() in table order: the config block's (version 2) after the
 // storage fields, the options block's after the action spec and frame stacking.
-void save_options_of(Writer& out, const ReplayConfig& c, bool options_block) {
+void save_options_of(Writer& out, const ReplayConfig& c, bool options_block, uint32_t version) {
   for (const OptionSpec& option : option_specs()) {
-    if ((option.checkpoint_version > kConfigBlockVersion) == options_block) option.save(out, c);
+    const bool in_block = option.checkpoint_version > kConfigBlockVersion;
+    if (in_block == options_block && option.checkpoint_version <= version) option.save(out, c);
   }
 }
 
@@ -48,7 +50,7 @@ void save_config(Writer& out, const ReplayConfig& c) {
   out.value(static_cast<uint8_t>(c.dtype));
   out.value(c.num_envs);
   out.value(c.seed);
-  save_options_of(out, c, false);
+  save_options_of(out, c, false, kConfigBlockVersion);
 }
 
 // Whether the options block can be left out: the action spec, the frame stacking and every
@@ -64,12 +66,26 @@ bool has_default_options(const ReplayConfig& c) {
   return true;
 }
 
+// The version a checkpoint of `c` is written in: 2 when the options block can be left out;
+// otherwise the newest checkpoint_version among the options that are not at their default, and
+// at least kOptionsBlockVersion. A file is as old as its options allow, so an option added in a
+// later version changes no file that leaves it at its default.
+uint32_t written_version(const ReplayConfig& c) {
+  if (has_default_options(c)) return kConfigBlockVersion;
+  const ReplayConfig defaults;
+  uint32_t version = kOptionsBlockVersion;
+  for (const OptionSpec& option : option_specs()) {
+    if (option.get(c) != option.get(defaults)) version = std::max(version, option.checkpoint_version);
+  }
+  return version;
+}
+
 void save_options(Writer& out, const ReplayConfig& c) {
   out.vector(c.action_shape);
   out.value(static_cast<uint8_t>(c.action_dtype));
   out.value(c.frame_stack);
   out.value(c.frame_axis);
-  save_options_of(out, c, true);
+  save_options_of(out, c, true, written_version(c));
 }
 
 void load_options(Reader& in, ReplayConfig& c) {  // version 3 or later
@@ -154,7 +170,7 @@ void ReplayBuffer::save(const std::function<Sink&(uint64_t total_bytes)>& open_s
   Writer measure(counter);
   save_payload(measure);
   Writer out(open_sink(kCheckpointHeaderBytes + counter.count() + kCheckpointTrailerBytes));
-  out.begin(counter.count(), has_default_options(config_) ? 2 : kCheckpointVersion);
+  out.begin(counter.count(), written_version(config_));
   save_payload(out);
   out.finish();
 }

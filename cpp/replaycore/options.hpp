@@ -43,6 +43,9 @@ constexpr SamplerSet kEverySampler = ~SamplerSet{0};
 // Checkpoints store rows of version 2 in the config block every version has, and rows of a
 // later version in the options block, which a file of that version or later holds.
 constexpr uint32_t kConfigBlockVersion = 2;
+// The oldest version a buffer with an options block writes: its block holds every row of
+// version 4 or earlier.
+constexpr uint32_t kOptionsBlockVersion = 4;
 
 struct OptionSpec {
   const char* name;

@@ -17,6 +17,7 @@
 #include "replaycore/exact_hash.hpp"
 #include "replaycore/key_index.hpp"
 #include "replaycore/n_step.hpp"
+#include "replaycore/options.hpp"
 #include "replaycore/random_projection.hpp"
 #include "replaycore/replay_buffer.hpp"
 #include "replaycore/serialization.hpp"
@@ -373,7 +374,19 @@ void test_state_priorities_stay_exact_under_eviction() {
 
 }  // namespace
 
+// Every option's row is stored by a version this build reads, and a default ReplayConfig passes
+// every row's range check.
+void test_every_option_row_is_readable_and_its_default_in_range() {
+  const ReplayConfig defaults;
+  for (const OptionSpec& option : option_specs()) {
+    CHECK(option.checkpoint_version >= kConfigBlockVersion && option.checkpoint_version <= kCheckpointVersion);
+    check_option(option, option.get(defaults), 1);
+    CHECK(find_option(option.name) == &option);
+  }
+}
+
 int main() {
+  test_every_option_row_is_readable_and_its_default_in_range();
   test_n_step_windows_follow_their_stream();
   test_key_index_stays_exact_under_random_churn();
   test_key_index_oldest_first_follows_a_fifo();
@@ -382,10 +395,8 @@ int main() {
   test_sum_tree_matches_linear_scan();
   test_projection_is_exact_for_integer_observations();
   test_state_priorities_stay_exact_under_eviction();
-  for (SamplerKind sampler :
-       {SamplerKind::uniform, SamplerKind::prioritized, SamplerKind::topological, SamplerKind::uniform_state,
-        SamplerKind::uniform_state_action, SamplerKind::prioritized_state}) {
-    for (const int64_t obs_bytes : {6, 24}) test_buffer_round_trip(sampler, obs_bytes);
+  for (const SamplerSpec& spec : sampler_specs()) {  // every row of kSamplers
+    for (const int64_t obs_bytes : {6, 24}) test_buffer_round_trip(spec.kind, obs_bytes);
   }
   std::puts("replaycore core tests passed");
   return 0;
