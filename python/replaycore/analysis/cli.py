@@ -79,24 +79,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"comma-separated samplers (default: {','.join(SAMPLERS)}): every buffer with its defaults, and "
         + "; ".join(f"{name} = {buffer} with {options}" for name, (buffer, options) in VARIANTS.items()),
     )
-    parser.add_argument(
-        "--transitions",
-        type=positive_int,
-        default=defaults.transitions,
-        help=f"random-exploration transitions per environment (default: {defaults.transitions})",
+    counts = (
+        ("--transitions", "transitions", "random-exploration transitions per environment"),
+        ("--batches", "batches", "batches drawn by each sampler"),
+        ("--batch-size", "batch_size", "transitions per batch"),
+        ("--evaluations", "evaluations", "value-propagation checkpoints per sampler"),
     )
-    parser.add_argument(
-        "--batches",
-        type=positive_int,
-        default=defaults.batches,
-        help=f"batches drawn by each sampler (default: {defaults.batches})",
-    )
-    parser.add_argument(
-        "--batch-size",
-        type=positive_int,
-        default=defaults.batch_size,
-        help=f"transitions per batch (default: {defaults.batch_size})",
-    )
+    for flag, field, what in counts:
+        default = getattr(defaults, field)
+        parser.add_argument(flag, type=positive_int, default=default, help=f"{what} (default: {default})")
     parser.add_argument(
         "--seed",
         type=int,
@@ -134,12 +125,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"tabular Q step size (default: {defaults.learning_rate})",
     )
     parser.add_argument("--gamma", type=float, default=defaults.gamma, help=f"discount (default: {defaults.gamma})")
-    parser.add_argument(
-        "--evaluations",
-        type=positive_int,
-        default=defaults.evaluations,
-        help=f"value-propagation checkpoints per sampler (default: {defaults.evaluations})",
-    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 

@@ -96,17 +96,10 @@ class PriorityMembers:
             raise AttributeError(f"{member}: this buffer keeps no priorities (buffer.priorities is None)")
         return priorities
 
-    @property
-    def alpha(self) -> float:
-        return self._require_priorities("alpha").alpha
-
-    @property
-    def eps(self) -> float:
-        return self._require_priorities("eps").eps
-
-    @property
-    def weight_normalization(self) -> str:
-        return self._require_priorities("weight_normalization").weight_normalization
+    alpha = property(lambda self: self._require_priorities("alpha").alpha)
+    eps = property(lambda self: self._require_priorities("eps").eps)
+    weight_normalization = property(lambda self: self._require_priorities("weight_normalization").weight_normalization)
+    max_priority = property(lambda self: self._require_priorities("max_priority").max_priority)
 
     @property
     def beta(self) -> float:
@@ -115,7 +108,3 @@ class PriorityMembers:
     @beta.setter
     def beta(self, value: float) -> None:
         self._require_priorities("beta").beta = value
-
-    @property
-    def max_priority(self) -> float:
-        return self._require_priorities("max_priority").max_priority
