@@ -10,7 +10,9 @@ batch 32). Every round measures, in this order and on the same Ray instance:
   ``Writer.add_batch`` of the chunk then ``flush``; torchrl: ``extend`` of a TensorDict of the
   chunk, which returns once stored);
 * the in-process ``add_batch`` of a chunk of 256 and the server's time per transition with
-  chunks of 256 from one writer, whose ratio the docs report;
+  chunks of 256 from one writer, whose ratio the docs report, and the floor under the latter:
+  one empty call (``ping``) per chunk of 256 from a writer actor, 4 in flight as the writer
+  keeps them, which is what Ray's call alone costs;
 * sample round trip (median microseconds per batch): ``server.sample(32)``, a ``Sampler`` with
   prefetch 2 (per ``sample()`` call, back to back), torchrl's ``sample()``, and the in-process
   ``sample(32)``; and the time ``sample()`` blocks when the learner works 2 ms between batches,
@@ -24,6 +26,7 @@ says how); otherwise its rows are absent. Timings on a shared machine: compare r
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import statistics
 import time
@@ -63,6 +66,29 @@ class ReplaycoreWriter:
             rows += len(reward)
         self.writer.flush()
         return rows
+
+
+class EmptyCalls:
+    """One empty call per chunk to the server's actor, at most 4 unanswered, as a writer
+    with ``max_in_flight=4`` sends its chunks: the cost of the Ray call alone."""
+
+    def __init__(self, server, chunk: int, transitions: int, seed: int):
+        self.actor, self.chunk, self.calls = server.actor, chunk, max(1, transitions // chunk)
+
+    def ready(self) -> bool:
+        return True
+
+    def write(self) -> tuple[int, float]:
+        import ray
+
+        start = time.perf_counter()
+        pending: collections.deque = collections.deque()
+        for _ in range(self.calls):
+            pending.append(self.actor.ping.remote())
+            while len(pending) > 4:
+                ray.get(pending.popleft())
+        ray.get(list(pending))
+        return self.calls * self.chunk, time.perf_counter() - start
 
 
 class TorchrlWriter:
@@ -204,6 +230,9 @@ def main(argv: list[str] | None = None) -> int:
             local.add_batch(obs, action, reward, next_obs, done)
         row["insert/in-process/256 (us per transition)"] = (time.perf_counter() - start) / (256 * len(data)) * 1e6
         row["insert/replaycore/1w/256 (us per transition)"] = 1e6 / row["insert/replaycore/1w/256"]
+        row["insert/empty call per chunk of 256 (us per transition)"] = 1e6 / _insert(
+            ray, replaycore_server, EmptyCalls, 1, 256, args.transitions
+        )
 
         # sampling from full buffers
         server = replaycore_server()
@@ -259,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     medians = {key: statistics.median(r[key] for r in rounds) for key in rounds[0]}
     print("\nmedian over rounds:")
     for key, value in medians.items():
-        print(f"  {key:50s} {value:12.1f}")
+        print(f"  {key:56s} {value:12.1f}")
     if args.json:
         with open(args.json, "w") as out:
             json.dump({"args": vars(args), "rounds": rounds, "median": medians}, out, indent=2)
