@@ -15,7 +15,7 @@ from replaycore.dqn.config import TrainConfig
 from replaycore.dqn.environment import env_family
 
 # TER as in the TER code's PER-mixed script (er_mixin_0.5_rs.gin + maxp_1_rs.gin): half of each
-# batch from PER (mix_with="prioritized", the default) and one predecessor per expanded node
+# batch from PER (mix_with="per", the default) and one predecessor per expanded node
 # (max_predecessors=1, the default); the thesis reports mix ratios of 0.1-0.2 as best.
 _TER_OPTIONS = {"ter": {"mix_ratio": 0.5}}
 
