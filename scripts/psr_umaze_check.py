@@ -12,7 +12,7 @@ config = StudyConfig(transitions=50_000, batches=5_000, seed=0)
 prepared = prepare_env("umaze", config)
 buffer = fill_buffer(prepared, "psr", config.seed)
 mdp, exp = prepared.mdp, prepared.experience
-learner = TabularQLearner(mdp.seen, gamma=config.gamma, learning_rate=config.learning_rate)
+learner = TabularQLearner(mdp.seen, gamma=config.gamma, step_size=config.step_size)
 beta = BetaSchedule(0.4, 1.0, config.batches - 1)
 for b in range(config.batches):
     beta.apply(buffer, b)

@@ -18,7 +18,7 @@ for env in ["breakout", "asterix", "lava-hard"]:
     mdp, exp = prepared.mdp, prepared.experience
     for sampler in ["per", "uer"]:
         buffer = fill_buffer(prepared, sampler, config.seed)
-        learner = TabularQLearner(mdp.seen, config.gamma, config.learning_rate)
+        learner = TabularQLearner(mdp.seen, config.gamma, config.step_size)
         beta = BetaSchedule(0.4, 1.0, config.batches - 1)
         for b in range(config.batches):
             beta.apply(buffer, b)

@@ -56,7 +56,7 @@ def _estimate(name, with_next_state_in_key, batches=3000):
         np.zeros(len(state), bool),
         num_actions=1,
     )
-    learner = TabularQLearner(mdp.seen, gamma=1.0, learning_rate=0.02)
+    learner = TabularQLearner(mdp.seen, gamma=1.0, step_size=0.02)
     s0 = int(np.flatnonzero(mdp.keys == S0)[0])
     q_history, samples, to_s1 = [], 0, 0
     for _ in range(batches):

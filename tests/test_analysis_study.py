@@ -51,7 +51,7 @@ def test_greedy_rollouts_reach_the_goal_only_with_the_right_values():
 
 def test_tabular_learner_converges_to_the_optimal_values():
     mdp = _chain()
-    learner = TabularQLearner(mdp.seen, gamma=0.9, learning_rate=1.0)
+    learner = TabularQLearner(mdp.seen, gamma=0.9, step_size=1.0)
     for _ in range(10):  # full sweeps; 5 suffice to propagate along the chain
         learner.update(mdp.state, mdp.action, mdp.reward, mdp.next_state, mdp.terminated)
     np.testing.assert_allclose(learner.state_values(), mdp.state_values(mdp.optimal_q(0.9, tol=1e-12)), atol=1e-9)
@@ -59,7 +59,7 @@ def test_tabular_learner_converges_to_the_optimal_values():
 
 def test_duplicates_in_a_batch_are_averaged_and_unseen_actions_never_bootstrap():
     seen = np.array([[True, False], [True, True]])
-    learner = TabularQLearner(seen, gamma=1.0, learning_rate=0.5)
+    learner = TabularQLearner(seen, gamma=1.0, step_size=0.5)
     learner.q[1] = [-3.0, 5.0]
     learner.q[0, 1] = 100.0  # unseen: must not count as state 0's value
     td = learner.update(
@@ -67,8 +67,8 @@ def test_duplicates_in_a_batch_are_averaged_and_unseen_actions_never_bootstrap()
     )
     np.testing.assert_allclose(td, [1.0 + 3.0, 3.0 + 3.0])  # V(0) = Q(0, 0) = 0
     assert learner.q[1, 0] == pytest.approx(-3.0 + 0.5 * 5.0)  # one step of the mean TD
-    with pytest.raises(ValueError, match="learning_rate"):
-        TabularQLearner(seen, learning_rate=0.0)
+    with pytest.raises(ValueError, match="step_size"):
+        TabularQLearner(seen, step_size=0.0)
 
 
 def test_image_and_symbolic_observations_give_the_same_state_partition():
@@ -220,6 +220,7 @@ def test_the_replaycore_command_line_has_analyze():
     # The earlier spellings: --env with names apart, --samplers, and ter-mix for the library's TER.
     earlier = build_parser().parse_args(["analyze", "--env", "umaze", "breakout", "--samplers", "ter-mix,uer"])
     assert (earlier.env, earlier.samplers) == (["umaze", "breakout"], ["ter", "uer"])
+    assert build_parser().parse_args(["analyze", "--learning-rate", "0.3"]).step_size == 0.3
 
 
 def test_the_study_and_its_command_share_one_vocabulary_and_one_set_of_defaults():

@@ -119,10 +119,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="scale PER's tabular updates by its importance weights (off by default)",
     )
     parser.add_argument(
+        "--step-size",
         "--learning-rate",
+        dest="step_size",
         type=float,
-        default=defaults.learning_rate,
-        help=f"tabular Q step size (default: {defaults.learning_rate})",
+        default=defaults.step_size,
+        help=f"the tabular learner's step size (default: {defaults.step_size})",
     )
     parser.add_argument("--gamma", type=float, default=defaults.gamma, help=f"discount (default: {defaults.gamma})")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -156,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
         batch_size=args.batch_size,
         seed=args.seed,
         gamma=args.gamma,
-        learning_rate=args.learning_rate,
+        step_size=args.step_size,
         evaluations=args.evaluations,
         observation=args.observation,
         encoder=args.encoder,

@@ -17,18 +17,18 @@ import numpy as np
 class TabularQLearner:
     """Q-table of shape (num_states, num_actions) over dense state ids."""
 
-    def __init__(self, seen: np.ndarray, gamma: float = 0.99, learning_rate: float = 0.5) -> None:
+    def __init__(self, seen: np.ndarray, gamma: float = 0.99, step_size: float = 0.5) -> None:
         seen = np.asarray(seen, dtype=bool)
         if seen.ndim != 2:
             raise ValueError(f"seen: expected a (num_states, num_actions) mask, got shape {seen.shape}")
         if not 0.0 <= gamma <= 1.0:
             raise ValueError(f"gamma: expected a value in [0, 1], got {gamma}")
-        if not 0.0 < learning_rate <= 1.0:
-            raise ValueError(f"learning_rate: expected a value in (0, 1], got {learning_rate}")
+        if not 0.0 < step_size <= 1.0:
+            raise ValueError(f"step_size: expected a value in (0, 1], got {step_size}")
         self.seen = seen
         self.has_data = np.asarray(seen.any(axis=1))
         self.gamma = float(gamma)
-        self.learning_rate = float(learning_rate)
+        self.step_size = float(step_size)
         self.q: np.ndarray = np.zeros(seen.shape, dtype=np.float64)
         self.updates = 0
 
@@ -64,6 +64,6 @@ class TabularQLearner:
         unique, inverse, counts = np.unique(pair, return_inverse=True, return_counts=True)
         mean_step = np.bincount(inverse, weights=step, minlength=unique.size) / counts
         flat = self.q.reshape(-1)
-        flat[unique] += self.learning_rate * mean_step
+        flat[unique] += self.step_size * mean_step
         self.updates += 1
         return td

@@ -80,7 +80,7 @@ def summary_markdown(studies: list["EnvStudy"], config: "StudyConfig", command: 
         f"Random-exploration data, {config.transitions} transitions per environment; "
         f"{config.batches} batches of {config.batch_size} per sampler; seed {config.seed}; "
         f"observation `{config.observation}`, encoder `{config.encoder}`; tabular Q-learning with "
-        f"gamma {config.gamma}, step size {config.learning_rate}, "
+        f"gamma {config.gamma}, step size {config.step_size}, "
         f"{'PER importance weights applied' if config.importance_weights else 'no importance weights'}.",
         "",
         "Columns: normalised entropy H / log n of the transition (T), state (S) and state-action (SA) "

@@ -75,7 +75,7 @@ class StudyConfig:
     batch_size: int = 64
     seed: int = 0
     gamma: float = DEFAULTS["gamma"]
-    learning_rate: float = 0.5  # the tabular learner's step size
+    step_size: float = 0.5  # the tabular learner's (not a network's learning rate: TrainConfig.lr)
     evaluations: int = 20
     observation: str = "symbolic"
     encoder: str = "exact"  # "exact" (ExactHash) or "projection" (RandomProjection, as in the thesis)
@@ -217,7 +217,7 @@ def run_sampler(
     started = time.perf_counter()
     buffer = fill_buffer(prepared, sampler, config.seed)
     mdp, exp = prepared.mdp, prepared.experience
-    learner = TabularQLearner(mdp.seen, gamma=config.gamma, learning_rate=config.learning_rate)
+    learner = TabularQLearner(mdp.seen, gamma=config.gamma, step_size=config.step_size)
     has_data = mdp.has_data
     v_star = prepared.optimal_values[has_data]
     v_scale = max(float(np.abs(v_star).mean()), 1e-12)
