@@ -63,8 +63,8 @@ class ReplayBuffer:
         The sampler options (:meth:`option_names`; their defaults, checks and the samplers that
         read each are one table in the core, ``replaycore.buffers.options.OPTIONS``); an option
         this buffer's sampler does not read is a TypeError naming the buffers that take it.
-        Every buffer takes ``n_step`` and ``gamma``: each sampled row's ``reward`` is the ``n_step``-step return ``sum_k gamma**k r_{t+k}``
-        of the drawn transition's episode, its ``next_obs`` and ``terminated`` those of the
+        Every buffer takes ``n_step`` and ``gamma``: each sampled row's ``reward`` is the
+        ``n_step``-step return ``sum_k gamma**k r_{t+k}`` of the drawn transition's episode, its ``next_obs`` and ``terminated`` those of the
         window's last step and ``discount`` ``gamma**m`` (``m`` steps summed). The window stops
         early at the episode's end (terminated: no bootstrap; truncated: bootstrap from the
         truncation's ``next_obs``) and at the env's newest transition. The sampler draws the
