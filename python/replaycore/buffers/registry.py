@@ -11,7 +11,7 @@ tests/test_registry.py checks the exports, the README's table and the reference 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from replaycore.buffers.base import ReplayBuffer
@@ -26,30 +26,27 @@ from replaycore.buffers.uniform_state_action import UniformStateActionReplay
 
 @dataclass(frozen=True)
 class Sampler:
-    """One sampler: its buffer class and what users read about it."""
+    """One sampler: its buffer class and what users read about it. ``name`` (the short name,
+    ``uer``), ``core`` (the core sampler, ``uniform``), ``label`` (``UER``, as figures print it)
+    and ``prioritized`` (whether it takes PER's options: PER, PSR, and TER for its mixed part)
+    follow from the class."""
 
     cls: type[ReplayBuffer]
     summary: str  # one line, for help texts and tables
+    name: str = field(init=False)
+    core: str = field(init=False)
+    label: str = field(init=False)
+    prioritized: bool = field(init=False)
 
-    @property
-    def name(self) -> str:
-        """The short name: ``uer``, ``per``, ..."""
-        return self.cls.name
-
-    @property
-    def core(self) -> str:
-        """The core sampler's name: ``uniform``, ``prioritized``, ..."""
-        return self.cls.sampler
-
-    @property
-    def label(self) -> str:
-        """The name as figures and tables print it: ``UER``, ``PER``, ..."""
-        return self.name.upper()
-
-    @property
-    def prioritized(self) -> bool:
-        """Whether it takes PER's options (``alpha``, ``beta``, ...): PER, PSR, and TER for its mixed part."""
-        return self.core in OPTIONS["beta"].samplers
+    def __post_init__(self) -> None:
+        derived = {
+            "name": self.cls.name,
+            "core": self.cls.sampler,
+            "label": self.cls.name.upper(),
+            "prioritized": self.cls.sampler in OPTIONS["beta"].samplers,
+        }
+        for key, value in derived.items():
+            object.__setattr__(self, key, value)  # a frozen row's fields, set once
 
 
 SAMPLERS: tuple[Sampler, ...] = (
