@@ -15,7 +15,7 @@ whole observations, SB3's ReplayBuffer with and without ``optimize_memory_usage`
 ``stack_compress`` and ``next_of``. The floor is the bytes of the distinct frames the
 transitions refer to.
 
-Speed (one process, capacity --speed-capacity, shuffled rounds as in compare_peers):
+Speed (one process, capacity --speed-capacity, the shuffled rounds of bench.timing):
 ``sample(32)`` of replaycore (stacked frames) against SB3 (both layouts) and cpprb, a memcpy of
 the batch's bytes (obs and next_obs) as the floor, and replaycore's ``add`` of one stacked
 transition against its ``add`` of the same observation stored whole.
@@ -27,23 +27,13 @@ import argparse
 import ctypes
 import json
 import statistics
-import subprocess
 import sys
 import time
 
 import numpy as np
 
-from bench.compare_peers import (
-    REPO_ROOT,
-    args_runner,
-    call_runner,
-    machine,
-    round_ratio,
-    shuffled_rounds,
-    summarise,
-    time_blocks,
-)
-from bench.memory import _status_bytes
+from bench.memory import in_fresh_process, status_bytes
+from bench.timing import args_runner, call_runner, machine, round_ratio, shuffled_rounds, summarise, time_blocks
 from bench.workload import BATCH
 
 STACK = 4
@@ -178,13 +168,13 @@ def measure_memory(layout: str, transitions: int, tape_steps: int) -> dict:
     # The tape's construction freed a few hundred MB that the allocator keeps: return them, so
     # that the baseline does not count memory the buffer then reuses.
     ctypes.CDLL("libc.so.6").malloc_trim(0)
-    before = _status_bytes("VmRSS")
+    before = status_bytes("VmRSS")
     buffer, add, _ = build(layout, transitions)
     fill(tape, layout, add, transitions)
     result = {
         "layout": layout,
         "transitions": transitions,
-        "peak_minus_before": _status_bytes("VmHWM") - before,
+        "peak_minus_before": status_bytes("VmHWM") - before,
         "floor_bytes": tape.floor_bytes(transitions),
     }
     if layout.startswith("replaycore"):
@@ -197,10 +187,9 @@ def memory(args) -> list[dict]:
     results = []
     for layout in LAYOUTS:
         n = args.transitions if layout == "replaycore" else args.peer_transitions
-        cmd = [sys.executable, "-m", "bench.atari", "--layout", layout, "--transitions", str(n)]
-        cmd += ["--tape-steps", str(args.tape_steps)]
-        run = subprocess.run(cmd, check=True, capture_output=True, text=True, cwd=REPO_ROOT)
-        result = json.loads(run.stdout.splitlines()[-1])
+        result = in_fresh_process(
+            "bench.atari", "--layout", layout, "--transitions", str(n), "--tape-steps", str(args.tape_steps)
+        )
         result["ratio_to_floor"] = result["peak_minus_before"] / result["floor_bytes"]
         result["bytes_per_transition"] = result["peak_minus_before"] / n
         results.append(result)

@@ -31,20 +31,17 @@ and replaycore's sample needs up to about 4,000 calls to come back to its steady
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import os
-import platform
-import random
 import statistics
-import subprocess
 import sys
 import time
-from importlib import metadata
 
 import numpy as np
 
+from bench.memory import in_fresh_process
 from bench.peers import PEERS, Replaycore
+from bench.timing import args_runner, call_runner, machine, round_ratio, shuffled_rounds, summarise, time_blocks
 from replaycore.buffers.registry import NAMES
 from bench.workload import (
     BATCH,
@@ -56,8 +53,6 @@ from bench.workload import (
     make_frames,
     with_continuous_actions,
 )
-
-REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 KINDS = NAMES  # every sampler of the table (replaycore.buffers.registry.SAMPLERS)
 N_STEP_PEERS = ("cpprb", "sb3")  # peers with n-step returns (their adapters take n_step)
@@ -84,71 +79,6 @@ TARGETS = [
     *[(f"cont.{k} / sample.{k}", f"cont.replaycore.{k}", f"sample.replaycore.{k}", 1.5) for k in CONTINUOUS_KINDS],
     ("cont.uer / fastest peer cont", "cont.replaycore.uer", "peer:cont", 0.2),
 ]
-
-
-# -- timing ------------------------------------------------------------------------------
-def call_runner(fn, *args):
-    """run(m) -> seconds for m calls of fn(*args)."""
-
-    def run(m):
-        repeat = itertools.repeat(None, m)
-        t0 = time.perf_counter()
-        for _ in repeat:
-            fn(*args)
-        return time.perf_counter() - t0
-
-    return run
-
-
-def args_runner(fn, arg_list):
-    """run(m) -> seconds for m calls fn(*arg_list[i]), walking through arg_list cyclically."""
-    position = [0]
-
-    def run(m):
-        i = position[0]
-        if i + m > len(arg_list):
-            i = 0
-        block = arg_list[i : i + m]
-        t0 = time.perf_counter()
-        for a in block:
-            fn(*a)
-        elapsed = time.perf_counter() - t0
-        position[0] = i + m
-        return elapsed
-
-    return run
-
-
-def time_blocks(run, calls_per_block, blocks, per_call_divisor=1, warmup_calls=0):
-    """Per-call microseconds of each of `blocks` blocks, after `warmup_calls` untimed calls (at
-    least one block's worth)."""
-    run(max(warmup_calls, calls_per_block))
-    return [run(calls_per_block) / calls_per_block / per_call_divisor * 1e6 for _ in range(blocks)]
-
-
-def summarise(values):
-    return {"median": statistics.median(values), "min": min(values), "max": max(values), "rounds": values}
-
-
-def shuffled_rounds(cases, rounds, measure, seed=0):
-    """{case name: one time per round}. Every round measures each case once (``measure(case)``
-    -> µs; ``case[0]`` is its name) in an order shuffled afresh from one seeded generator, so a
-    slow drift of the machine spreads over all cases instead of landing on the last ones."""
-    times = {case[0]: [] for case in cases}
-    order = random.Random(seed)
-    for r in range(rounds):
-        shuffled = cases[:]
-        order.shuffle(shuffled)
-        for case in shuffled:
-            times[case[0]].append(measure(case))
-        print(f"  round {r + 1}/{rounds} done", flush=True)
-    return times
-
-
-def round_ratio(numerator, denominator, bound):
-    """The summary of the per-round ratios of two cases' times (same-round pairs), with its target."""
-    s = summarise([n / d for n, d in zip(numerator, denominator)])
-    return {**s, "target": bound, "met": s["median"] <= bound}
 
 
 # -- the main comparison -----------------------------------------------------------------
@@ -315,9 +245,7 @@ def memory(args):
     out = {"transitions": n, "floor_bytes": floor, "bound_bytes": int(1.15 * floor), "layouts": []}
     for layout in ("uer-notrack", "uer", "per-notrack", "per", "usr", "ter", "sb3"):
         # One fresh process per layout, so each measures its own buffer's resident memory.
-        cmd = [sys.executable, "-m", "bench.memory", layout, "--transitions", str(n)]
-        run = subprocess.run(cmd, check=True, capture_output=True, text=True, cwd=REPO_ROOT)
-        result = json.loads(run.stdout.splitlines()[-1])
+        result = in_fresh_process("bench.memory", layout, "--transitions", str(n))
         result["buffer_bytes"] = result["rss_after"] - result["rss_before"]
         result["peak_minus_before"] = result["peak_rss"] - result["rss_before"]
         result["ratio_to_floor"] = result["peak_minus_before"] / floor
@@ -336,22 +264,6 @@ def memory(args):
 
 
 # -- report --------------------------------------------------------------------------------
-def machine():
-    model = platform.processor()
-    try:
-        with open("/proc/cpuinfo") as cpuinfo:
-            model = next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    versions = {}
-    for package in ("replaycore", "numpy", "stable-baselines3", "cpprb", "tianshou", "torchrl", "torch"):
-        try:
-            versions[package] = metadata.version(package)
-        except metadata.PackageNotFoundError:
-            pass
-    return {"cpu": model, "nproc": os.cpu_count(), "python": platform.python_version(), "versions": versions}
-
-
 def print_table(title, ratios):
     print(f"\n{title}")
     print(f"{'ratio':46s} {'median':>8s} {'min':>8s} {'max':>8s} {'target':>7s}  met")

@@ -21,8 +21,8 @@ import statistics
 import sys
 import time
 
-from bench.compare_peers import machine, summarise
 from bench.peers import PEERS, Replaycore
+from bench.timing import machine, summarise
 from bench.workload import BATCH, CAPACITY, NUM_ACTIONS, OBS_SHAPE, Stream, fill, make_frames
 
 

@@ -11,13 +11,27 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
 import sys
 
 from bench.peers import SB3, Replaycore
 from bench.workload import fill, make_frames
 
 
-def _status_bytes(field: str) -> int:
+REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def in_fresh_process(module: str, *args: str) -> dict:
+    """The JSON object that ``python -m module args`` prints last, run in a new interpreter from
+    the repository root: each memory measurement then sees only its own buffer's pages."""
+    run = subprocess.run(
+        [sys.executable, "-m", module, *args], check=True, capture_output=True, text=True, cwd=REPO_ROOT
+    )
+    return json.loads(run.stdout.splitlines()[-1])
+
+
+def status_bytes(field: str) -> int:
     """VmRSS (now) or VmHWM (peak since exec) from /proc/self/status, in bytes."""
     with open("/proc/self/status") as lines:
         for line in lines:
@@ -28,7 +42,7 @@ def _status_bytes(field: str) -> int:
 
 def measure(layout: str, transitions: int) -> dict:
     frames = make_frames()
-    before = _status_bytes("VmRSS")
+    before = status_bytes("VmRSS")
     if layout == "sb3":
         adapter = SB3(transitions)
     else:
@@ -40,8 +54,8 @@ def measure(layout: str, transitions: int) -> dict:
     result = {
         "layout": layout,
         "rss_before": before,
-        "rss_after": _status_bytes("VmRSS"),
-        "peak_rss": _status_bytes("VmHWM"),
+        "rss_after": status_bytes("VmRSS"),
+        "peak_rss": status_bytes("VmHWM"),
     }
     if hasattr(getattr(adapter, "buffer", None), "graph_size"):  # TER: what its graph holds
         result["graph_nodes"], result["graph_edges"] = adapter.buffer.graph_size
