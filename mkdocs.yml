@@ -35,28 +35,31 @@ validation:
     anchors: warn
     absolute_links: info
     unrecognized_links: warn
+# The library (guide, reference, benchmarks, design) and the thesis's study (its analysis, DQN
+# experiments and reproduction) are separate parts; the study's outputs live under results/,
+# and docs/figures/ holds copies of the files its pages show (scripts/docs_figures.py).
 nav:
   - Home: index.md
-  - User guide:
-      - Samplers: guide/samplers.md
-      - State keys and encoders: guide/state-keys.md
-      - Adding experience: guide/adding.md
-      - Checkpoints and threads: guide/checkpoints.md
-      - Replay server (Ray): guide/server.md
-      - Integrations: integrations.md
-      - DQN experiments: experiments.md
-  - API reference:
-      - Buffers: reference/buffers.md
-      - Encoders: reference/encoders.md
-      - stable-baselines3: reference/sb3.md
-      - DQN: reference/dqn.md
-      - Environments: reference/envs.md
-      - Experiments: reference/experiments.md
-      - Replay server: reference/server.md
-  - Results:
-      - Sampling distributions (chapter 4): analysis.md
-      - Reproducing chapter 5: reproduction.md
+  - Library:
+      - User guide:
+          - Samplers: guide/samplers.md
+          - State keys and encoders: guide/state-keys.md
+          - Adding experience: guide/adding.md
+          - Checkpoints and threads: guide/checkpoints.md
+          - Replay server (Ray): guide/server.md
+          - Integrations: integrations.md
+      - API reference:
+          - Buffers: reference/buffers.md
+          - Encoders: reference/encoders.md
+          - stable-baselines3: reference/sb3.md
+          - DQN: reference/dqn.md
+          - Environments: reference/envs.md
+          - Experiments: reference/experiments.md
+          - Replay server: reference/server.md
       - Benchmarks: benchmarks.md
-  - Design:
       - Architecture: architecture.md
       - Reliability: reliability.md
+  - Study (the thesis):
+      - Sampling distributions (chapter 4): analysis.md
+      - DQN experiments: experiments.md
+      - Reproducing chapter 5: reproduction.md
