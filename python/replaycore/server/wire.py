@@ -69,7 +69,7 @@ def pack(chunk: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
 def unpack(records: np.ndarray, frames: tuple[np.ndarray, ...]) -> dict[str, np.ndarray]:
     """The chunk :func:`pack` was given (``priority`` only when it was there)."""
     joined = frames[0] if len(frames) == 1 else np.concatenate(frames)
-    names = records.dtype.names
+    names = records.dtype.names or ()  # a structured array: never None
     chunk = {field: np.ascontiguousarray(records[field]) for field in FIELDS if field in names}
     chunk["obs"] = joined[: len(records)]
     chunk["next_obs"] = joined[records["next_frame"]]
