@@ -2,7 +2,7 @@
 TER's batch splits it between its searched rows and its PER rows.
 
 python scripts/priority_loss_check.py [--steps 60000] [--protocols cpu,cpu-schaul] [--envs breakout,lava-hard]
-    [--out docs/figures/reproduction/priority-loss-check.json]
+    [--out results/reports/priority-loss-check.json]
 
 Trains UER, PER and TER (seed 0) for ``--steps`` environment steps under each protocol, and
 records every update's importance-weighted Huber loss, the loss DQN minimises: the batch mean
@@ -69,7 +69,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=60_000)
     parser.add_argument("--protocols", default="cpu")
     parser.add_argument("--envs", default="breakout,lava-hard")
-    parser.add_argument("--out", type=Path, default=Path("docs/figures/reproduction/priority-loss-check.json"))
+    parser.add_argument("--out", type=Path, default=Path("results/reports/priority-loss-check.json"))
     args = parser.parse_args()
     torch.set_num_threads(1)
     rows = []

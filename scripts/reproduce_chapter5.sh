@@ -5,7 +5,8 @@
 # ones resume from their checkpoint. `collect` in place then adds the reduced replay counters
 # (sampling.csv, sorted_counts.csv) to every finished run, and .gitignore keeps checkpoints,
 # models and raw counters out of git, so `git add results` commits only what the report reads.
-# `report` regenerates the figures and tables that docs/reproduction.md shows.
+# `report` regenerates the report trees, each whole under results/reports/NAME/, then copies
+# the files docs/reproduction.md links into docs/figures/reproduction/NAME/ (docs_figures.py).
 #
 # Usage: bash scripts/reproduce_chapter5.sh [PHASE ...]
 #   PHASE: minigrid (simple-crossing, lava-easy), lava-hard, minatar, ablation, report;
@@ -88,15 +89,16 @@ merged_report() {
 }
 
 phase_report() {
-  replaycore report results/minigrid --out docs/figures/reproduction/minigrid
-  replaycore report results/minatar --out docs/figures/reproduction/minatar
+  replaycore report results/minigrid --out results/reports/minigrid
+  replaycore report results/minatar --out results/reports/minatar
   # The Schaul-settings PER and TER beside the grid's UER, USR and USAR.
-  merged_report docs/figures/reproduction/per-schaul-minigrid "$MINIGRID_ENVS" results/minigrid results/ablations/per-schaul
-  merged_report docs/figures/reproduction/per-schaul-minatar breakout,asterix,space-invaders \
+  merged_report results/reports/per-schaul-minigrid "$MINIGRID_ENVS" results/minigrid results/ablations/per-schaul
+  merged_report results/reports/per-schaul-minatar breakout,asterix,space-invaders \
       results/minatar results/ablations/per-schaul
   # The ablation's runs beside the grid's runs of the same buffers and seed.
   replaycore plot results/minigrid/lava-hard/uer/seed_1 results/minigrid/lava-hard/usr/seed_1 \
-      results/ablations/timeout-terminal --threshold 300 --out docs/figures/reproduction/timeout-terminal
+      results/ablations/timeout-terminal --threshold 300 --out results/reports/timeout-terminal
+  python scripts/docs_figures.py reproduction
 }
 
 phases=("$@")

@@ -17,7 +17,7 @@ spec.loader.exec_module(docs_figures)
 
 @pytest.mark.skipif(not (ROOT / "results").is_dir(), reason="needs the source tree")
 def test_the_docs_hold_exactly_the_study_files_the_pages_link():
-    assert docs_figures.differences(ROOT, (Path("figures/analysis"),)) == []
+    assert docs_figures.differences(ROOT) == []
 
 
 def write(path: Path, text: str) -> None:

@@ -31,6 +31,13 @@ def run(tmp_path, *phases, workers=None):
         "fi\n"
     )
     fake.chmod(0o755)
+    # `python` records its arguments too, so the report phase's copy into docs/ leaves the
+    # repository alone.
+    python = fake.parent / "python"
+    python.write_text(
+        f'#!/usr/bin/env bash\nprintf "%q " python "$@" >> {shlex.quote(str(log))}\necho >> {shlex.quote(str(log))}\n'
+    )
+    python.chmod(0o755)
     env = {**os.environ, "PATH": f"{fake.parent}{os.pathsep}{os.environ['PATH']}"}
     if workers is not None:
         env["WORKERS"] = str(workers)
@@ -103,15 +110,15 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
     }
     reports = [c for c in calls if c[0] == "report"]
     assert [(c[1], option(c, "--out")) for c in reports[:2]] == [
-        ("results/minigrid", "docs/figures/reproduction/minigrid"),
-        ("results/minatar", "docs/figures/reproduction/minatar"),
+        ("results/minigrid", "results/reports/minigrid"),
+        ("results/minatar", "results/reports/minatar"),
     ]
     # The Schaul ablation reads scratch trees (the grid's runs, its PER and TER replacing the
     # grid's), removed once each report is written.
     merged = reports[2:]
     assert [option(c, "--out") for c in merged] == [
-        "docs/figures/reproduction/per-schaul-minigrid",
-        "docs/figures/reproduction/per-schaul-minatar",
+        "results/reports/per-schaul-minigrid",
+        "results/reports/per-schaul-minatar",
     ]
     assert all(not Path(c[1]).exists() for c in merged)
     listed = (tmp_path / "scratch_tree.txt").read_text().split()  # the last one: MinAtar's
@@ -130,13 +137,15 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
         "results/minigrid/lava-hard/usr/seed_1",
         "results/ablations/timeout-terminal",
     ]
-    assert option(plot, "--out") == "docs/figures/reproduction/timeout-terminal"
+    assert option(plot, "--out") == "results/reports/timeout-terminal"
     assert option(plot, "--threshold") == "300"  # "first step >= 300": the step it solved lava-hard
+    # Then the files docs/reproduction.md links are copied into docs/figures/reproduction/.
+    assert calls[-1] == ["python", "scripts/docs_figures.py", "reproduction"]
 
 
 def test_phases_run_alone_and_an_unknown_phase_is_refused(tmp_path):
     done, calls = run(tmp_path, "report")
-    assert done.returncode == 0 and [c[0] for c in calls] == ["report"] * 4 + ["plot"]
+    assert done.returncode == 0 and [c[0] for c in calls] == ["report"] * 4 + ["plot", "python"]
     done, calls = run(tmp_path / "unknown", "lava")
     assert done.returncode == 2 and not calls
     assert "unknown phase 'lava'" in done.stderr
