@@ -2,7 +2,7 @@
 LavaCrossing hard, against UER on the same seed.
 
 python scripts/usr_collapse_probe.py [--buffers usr,uer] [--seed 0] [--steps 500000]
-    [--every 10000] [--out results/diagnostics/usr-collapse]
+    [--every 10000] [--out results/diagnostics/usr-collapse] [--plot]
 
 Each run is the grid's run (the `cpu` protocol, the same seed), trained again from scratch with
 one observer: every gradient update's batch is summarised, and the summaries are averaged over
@@ -21,7 +21,9 @@ metrics.csv is the grid run's. Per window:
   transitions in the buffer (the states USR draws as often as any other);
 - ``loss``: the mean weighted Huber loss.
 
-The runs have no checkpoints: an interrupted probe starts again.
+The runs have no checkpoints: an interrupted probe starts again. After the runs (or with
+``--plot`` alone, from their probe.csv files) OUT/probe_seed_<S>.png draws the columns over
+training, one line style per buffer.
 """
 
 from __future__ import annotations
@@ -138,6 +140,53 @@ def probe(env: str, buffer: str, seed: int, steps: int, every: int, out: Path) -
     return path
 
 
+# The figure's panels: (title, y label, columns, log scale).
+PANELS = (
+    ("weighted training loss", "loss", ("loss",), True),
+    ("|Q(s, a)| and |target| (learner units)", "magnitude", ("q_abs", "q_max", "target_abs"), True),
+    ("sampled transitions by kind", "share of the batch", ("terminal", "lava", "goal"), False),
+    ("samples on rarely visited states", f"share with <= {RARE} live transitions", ("rare",), False),
+)
+
+
+def plot(out: Path, buffers: list[str], seed: int, bound: float) -> Path:
+    """One figure of every buffer's probe.csv under ``out``: a panel per row of ``PANELS``,
+    a line style per buffer, a colour per column; ``bound`` (the largest true |return| in
+    learner units) drawn on the magnitude panel."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
+    styles = ("-", "--", ":", "-.")
+    for buffer, style in zip(buffers, styles):
+        with open(out / buffer / f"seed_{seed}" / "probe.csv", newline="") as handle:
+            rows = list(csv.DictReader(handle))
+        steps = np.array([int(r["from_step"]) for r in rows])
+        for axis, (_, _, columns, _) in zip(axes, PANELS):
+            for index, column in enumerate(columns):
+                values = np.array([float(r[column]) for r in rows])
+                axis.plot(steps, values, style, color=f"C{index}", label=f"{buffer.upper()} {column}")
+    for axis, (title, label, _, log) in zip(axes, PANELS):
+        axis.set_title(title, fontsize="medium")
+        axis.set_xlabel("environment step")
+        axis.set_ylabel(label)
+        if log:
+            axis.set_yscale("log")
+        axis.grid(alpha=0.3)
+    axes[1].axhline(bound, color="black", linewidth=0.8)
+    axes[1].annotate("largest true |return|", (0, bound), fontsize="small", va="bottom")
+    for axis in axes:
+        axis.legend(fontsize="x-small")
+    figure.suptitle(f"What the learner trains on, LavaCrossing hard, seed {seed} (means per window)")
+    figure.tight_layout()
+    path = out / f"probe_seed_{seed}.png"
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", default="lava-hard")
@@ -146,10 +195,15 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=500_000)
     parser.add_argument("--every", type=int, default=10_000)
     parser.add_argument("--out", type=Path, default=Path("results/diagnostics/usr-collapse"))
+    parser.add_argument("--plot", action="store_true", help="only draw OUT/probe_seed_S.png from the probe.csv files")
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    for buffer in args.buffers.split(","):
-        print(probe(args.env, buffer, args.seed, args.steps, args.every, args.out), flush=True)
+    buffers = args.buffers.split(",")
+    if not args.plot:
+        torch.set_num_threads(1)
+        for buffer in buffers:
+            print(probe(args.env, buffer, args.seed, args.steps, args.every, args.out), flush=True)
+    config = run_config("cpu", args.env, buffers[0], steps=args.steps)
+    print(plot(args.out, buffers, args.seed, bound=324 * config.reward_scale))
 
 
 if __name__ == "__main__":
