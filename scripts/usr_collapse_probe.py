@@ -84,7 +84,7 @@ def probe(env: str, buffer: str, seed: int, steps: int, every: int, out: Path) -
     run_dir = out / buffer / f"seed_{seed}"
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
-    live = LiveStates(config.buffer_size)
+    live = LiveStates(config.capacity)
     rows: dict[int, list[list[float]]] = collections.defaultdict(list)
     lava_reward = -0.5 * config.reward_scale * 324  # lava: -324 x scale; steps: -1 x scale
     updates = 0

@@ -92,7 +92,7 @@ def test_the_library_warns_too_when_a_run_cannot_learn(tmp_path, one_thread):
 
     config = TrainConfig(
         total_steps=50,
-        buffer_size=100,
+        capacity=100,
         learning_starts=60,
         batch_size=8,
         eval_every=50,
@@ -142,6 +142,15 @@ def test_another_run_in_out_is_refused_in_one_line_that_names_fresh(tmp_path, ca
     assert (out / "config.json").read_text() == config  # the refused run changed nothing
     assert main([*arguments, "--seed", "1", "--fresh"]) == 0
     assert json.loads((out / "config.json").read_text())["seed"] == 1
+
+
+def test_set_buffer_size_is_refused_in_one_line_that_names_capacity(tmp_path, capsys):
+    out = tmp_path / "run"
+    arguments = ["train", "--env", "umaze", "--buffer", "uer", "--steps", "300", "--no-progress", "--out", str(out)]
+    assert main([*arguments, "--set", "buffer_size=200"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines == ["error: --set buffer_size: renamed to capacity; give --set capacity=200"]
+    assert not out.exists()
 
 
 # -- missing extras --------------------------------------------------------------------------

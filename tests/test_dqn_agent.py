@@ -223,3 +223,23 @@ def test_set_refuses_a_value_of_the_wrong_type_naming_the_key():
     # Integers fit number fields, and fields whose default is None take null and numbers.
     assert config.with_overrides(["lr=1", "priority_error_max=null"]).priority_error_max is None
     assert config.with_overrides(["input_scale=0.5"]).input_scale == 0.5
+
+
+def test_the_buffer_size_is_capacity_and_a_stored_buffer_size_is_read_as_it():
+    from replaycore.dqn.config import complete_run_info
+
+    config = TrainConfig(capacity=500)
+    with pytest.raises(ValueError, match=re.escape("--set buffer_size: renamed to capacity; give --set capacity=500")):
+        config.with_overrides(["buffer_size=500"])
+    with pytest.raises(TypeError, match="buffer_size: renamed to capacity"):
+        config.replace(buffer_size=500)
+    with pytest.raises(TypeError, match="buffer_size"):
+        TrainConfig(buffer_size=500)  # type: ignore[call-arg]
+    assert config.with_overrides(["capacity=500"]) == config
+    # A config.json written with the former name describes the same config and the same run.
+    stored = {k if k != "capacity" else "buffer_size": v for k, v in config.to_dict().items()}
+    assert TrainConfig.from_dict(stored) == config
+    info = {"env": "chain", "buffer": "uer", "seed": 0}
+    assert complete_run_info({**info, "config": stored}) == complete_run_info({**info, "config": config.to_dict()})
+    with pytest.raises(ValueError, match="buffer_size: renamed to capacity; give one of them, not both"):
+        TrainConfig.from_dict({**stored, "capacity": 500})

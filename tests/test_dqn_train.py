@@ -19,7 +19,7 @@ BUFFERS = ("uer", "per", "ter", "usr", "usar")
 
 TINY = TrainConfig(
     total_steps=1500,
-    buffer_size=1000,
+    capacity=1000,
     learning_starts=100,
     batch_size=16,
     train_every=2,
@@ -47,7 +47,7 @@ def read(path):
 
 def test_outputs_of_a_run(tmp_path):
     # total_steps not a multiple of eval_every: a last evaluation at the end. Nothing evicted.
-    config = TINY.replace(total_steps=1234, buffer_size=2000)
+    config = TINY.replace(total_steps=1234, capacity=2000)
     result = train(chain_factory(), "per", config, out_dir=tmp_path, seed=3, env_name="chain")
     rows = read_csv(tmp_path / "metrics.csv")
     assert [int(r["step"]) for r in rows] == [500, 1000, 1234]
@@ -238,7 +238,7 @@ def test_conv_networks_train_on_image_and_grid_observations(tmp_path, observatio
 # -- the real environments -------------------------------------------------------------------
 SHORT = dict(
     total_steps=2000,
-    buffer_size=2000,
+    capacity=2000,
     learning_starts=500,
     batch_size=32,
     eval_every=1000,
@@ -273,7 +273,7 @@ def test_short_run_on_minigrid_images_with_the_nature_cnn(tmp_path):
     from replaycore.experiments.protocols import config_for
 
     config = config_for("paper", "lava-easy", "uer").replace(
-        total_steps=300, buffer_size=300, learning_starts=100, eval_every=300, eval_episodes=1, checkpoint_every=None
+        total_steps=300, capacity=300, learning_starts=100, eval_every=300, eval_episodes=1, checkpoint_every=None
     )
     result = train("lava-easy", "ter", config, out_dir=tmp_path, seed=0)
     assert result.finished
@@ -346,6 +346,22 @@ def test_a_run_written_before_a_config_field_existed_resumes_and_groups_with_new
         (directory / "metrics.csv").write_text("step,eval_return\n10,1.0\n")
     settings = [curve.settings for curve in load_curves(tmp_path)]
     assert len(settings) == 2 and settings[0] == settings[1]
+
+
+def test_a_run_whose_config_json_says_buffer_size_resumes_as_the_same_run(tmp_path):
+    """config.json files written before TrainConfig's capacity held it as buffer_size."""
+    config = TINY.replace(checkpoint_every=600)
+    train(chain_factory(), "per", config, out_dir=tmp_path / "whole", seed=1)
+    train(chain_factory(), "per", config, out_dir=tmp_path / "old", seed=1, stop_at_step=1000)
+    path = tmp_path / "old" / "config.json"
+    info = json.loads(path.read_text())
+    info["config"]["buffer_size"] = info["config"].pop("capacity")
+    path.write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
+    with pytest.raises(ValueError, match="describes another run"):
+        train(chain_factory(), "per", config.replace(capacity=999), out_dir=tmp_path / "old", seed=1)
+    assert train(chain_factory(), "per", config, out_dir=tmp_path / "old", seed=1).finished
+    assert read(tmp_path / "whole") == read(tmp_path / "old")
+    assert json.loads(path.read_text()) == info  # the run keeps the description it was started with
 
 
 def test_a_run_whose_environment_fails_to_build_writes_nothing(tmp_path):

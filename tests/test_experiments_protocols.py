@@ -7,7 +7,7 @@ from replaycore.experiments.protocols import PROTOCOLS, config_for, get_protocol
 
 def test_paper_minigrid_is_the_ter_code_setting():
     c = config_for("paper", "lava-hard", "uer")
-    assert (c.total_steps, c.buffer_size, c.learning_starts) == (3_000_000, 1_000_000, 50_000)
+    assert (c.total_steps, c.capacity, c.learning_starts) == (3_000_000, 1_000_000, 50_000)
     assert (c.eps_start, c.eps_end, c.eps_decay_steps) == (1.0, 0.01, 1_000_000)
     assert (c.batch_size, c.train_every, c.target_every, c.lr, c.gamma) == (64, 4, 1000, 3e-4, 0.99)
     assert (c.optimizer, c.network, c.observation) == ("adam", "nature", "image")
@@ -17,7 +17,7 @@ def test_paper_minigrid_is_the_ter_code_setting():
 
 def test_paper_minatar_is_the_reference_dqn():
     c = config_for("paper", "seaquest", "uer")
-    assert (c.total_steps, c.buffer_size, c.learning_starts, c.batch_size) == (5_000_000, 100_000, 5_000, 32)
+    assert (c.total_steps, c.capacity, c.learning_starts, c.batch_size) == (5_000_000, 100_000, 5_000, 32)
     assert (c.train_every, c.target_every, c.optimizer, c.lr) == (1, 1000, "rmsprop", 2.5e-4)
     assert c.optimizer_options == {"alpha": 0.95, "eps": 0.01, "centered": True, "momentum": 0.95}
     assert (c.eps_end, c.eps_decay_steps, c.sticky_actions, c.network) == (0.1, 100_000, 0.1, "minatar")
@@ -32,7 +32,7 @@ def test_paper_minatar_is_the_reference_dqn():
 
 def test_cpu_minigrid_is_the_paper_scaled_by_ten():
     paper, cpu = config_for("paper", "simple-crossing", "uer"), config_for("cpu", "simple-crossing", "uer")
-    for name in ("total_steps", "buffer_size", "learning_starts", "eps_decay_steps", "eval_every"):
+    for name in ("total_steps", "capacity", "learning_starts", "eps_decay_steps", "eval_every"):
         assert getattr(cpu, name) * 10 == getattr(paper, name), name
     for name in ("batch_size", "target_every", "gamma", "optimizer", "eps_end"):
         assert getattr(cpu, name) == getattr(paper, name), name

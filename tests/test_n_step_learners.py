@@ -31,7 +31,7 @@ def test_a_training_run_with_n_step_builds_its_buffer_with_the_config_gamma(tmp_
     monkeypatch.setattr(trainer, "make_buffer", recording)
     config = TrainConfig(
         total_steps=300,
-        buffer_size=500,
+        capacity=500,
         learning_starts=50,
         batch_size=8,
         train_every=2,

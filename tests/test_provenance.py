@@ -16,7 +16,7 @@ from replaycore.provenance import code_version
 
 CONFIG = TrainConfig(
     total_steps=600,
-    buffer_size=500,
+    capacity=500,
     learning_starts=50,
     batch_size=8,
     eval_every=300,

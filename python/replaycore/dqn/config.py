@@ -32,7 +32,7 @@ PRIORITY_ERROR_UNITS = ("scaled", "env")
 @dataclass(frozen=True)
 class TrainConfig:
     total_steps: int = 100_000
-    buffer_size: int = 100_000
+    capacity: int = 100_000  # transitions the buffer holds (make_buffer's capacity)
     learning_starts: int = 5_000
     batch_size: int = 64
     train_every: int = 4  # one gradient update every this many env steps
@@ -91,7 +91,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         positive = (
             "total_steps",
-            "buffer_size",
+            "capacity",
             "batch_size",
             "train_every",
             "target_every",
@@ -131,7 +131,10 @@ class TrainConfig:
         check_observation(self.observation)
 
     def replace(self, **changes: Any) -> "TrainConfig":
-        """A copy with ``changes`` applied; an unknown field raises TypeError."""
+        """A copy with ``changes`` applied; an unknown field raises TypeError (a former field
+        name too, naming the field's name)."""
+        for old in sorted(set(changes) & set(RENAMED)):
+            raise TypeError(f"{old}: renamed to {RENAMED[old]}; give {RENAMED[old]}")
         names = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(changes) - names)
         if unknown:
@@ -143,7 +146,9 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> "TrainConfig":
-        return cls(**values)
+        """The config a ``to_dict`` (a run's config.json ``config``) describes; a field under
+        its former name (``buffer_size``) is read as the field (``capacity``)."""
+        return cls(**current_names(values))
 
     def with_overrides(self, assignments: list[str]) -> "TrainConfig":
         """Applies ``key=value`` strings (the CLI's ``--set``); values are parsed as JSON when
@@ -161,11 +166,30 @@ class TrainConfig:
                 value = json.loads(text)
             except json.JSONDecodeError:
                 value = text
+            if key in RENAMED:
+                raise ValueError(f"--set {key}: renamed to {RENAMED[key]}; give --set {RENAMED[key]}={text}")
             expected = _expected(defaults.get(key))
             if expected is not None and not _fits(value, expected[0]):
                 raise ValueError(f"--set {key}: expected {expected[1]}, got {text!r}")
             changes[key] = value
         return self.replace(**changes)
+
+
+# TrainConfig fields under their former names: a stored config.json may hold the former name,
+# and reads it as the field; a new config (the constructor, replace, --set) takes only the field.
+RENAMED = {"buffer_size": "capacity"}
+
+
+def current_names(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` (TrainConfig fields as a dict) with every former field name replaced by the
+    field's name; a ValueError when both names are given."""
+    renamed = dict(config)
+    for old, new in RENAMED.items():
+        if old in renamed:
+            if new in renamed:
+                raise ValueError(f"{old}: renamed to {new}; give one of them, not both")
+            renamed[new] = renamed.pop(old)
+    return renamed
 
 
 # What a --set value of a field must be, by the type of the field's default (a field whose
@@ -202,11 +226,12 @@ def complete_run_info(info: dict[str, Any]) -> dict[str, Any]:
 
     A field added to TrainConfig after a run was written (``n_step``, say) took its default in
     that run, so the run compares equal to, resumes like, and is averaged with a run that
-    states the default. Other buffers' options played no part in the run.
+    states the default. A field under its former name (``buffer_size`` for ``capacity``) is
+    read under its name, for the same reasons. Other buffers' options played no part in the run.
     """
     if not isinstance(info.get("config"), dict):
         return info
-    config = {**TrainConfig().to_dict(), **info["config"]}
+    config = {**TrainConfig().to_dict(), **current_names(info["config"])}
     options = config.get("buffer_options")
     if isinstance(options, dict) and isinstance(info.get("buffer"), str):
         own = options.get(info["buffer"])

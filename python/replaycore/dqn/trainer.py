@@ -216,7 +216,7 @@ class _TrainingLoop:
             options.setdefault("weight_normalization", self.config.weight_normalization)
         return make_buffer(
             self.buffer_name,
-            capacity=self.config.buffer_size,
+            capacity=self.config.capacity,
             obs_shape=self.obs_shape,
             obs_dtype=self.obs_dtype,
             seed=seed,

@@ -78,7 +78,7 @@ def with_priority_settings(config: TrainConfig, buffer: str, settings: str) -> T
 # lists each with its source): the thesis's Figures 5.1-5.3.
 MINIGRID_PAPER = TrainConfig(
     total_steps=3_000_000,
-    buffer_size=1_000_000,
+    capacity=1_000_000,
     learning_starts=50_000,
     batch_size=64,
     train_every=4,
@@ -120,7 +120,7 @@ MINIGRID_PAPER = TrainConfig(
 #   "learning floor" of docs/reproduction.md). An update every 2 steps costs ~1.7x the run.
 MINIGRID_CPU = MINIGRID_PAPER.replace(
     total_steps=300_000,
-    buffer_size=100_000,
+    capacity=100_000,
     learning_starts=5_000,
     train_every=2,
     lr=1e-3,
@@ -150,7 +150,7 @@ MINIGRID_CPU_FIXED = MINIGRID_CPU.replace(fixed_layout=True)
 # starts annealing at frame 5k, after its random warm-up).
 MINATAR_PAPER = TrainConfig(
     total_steps=5_000_000,
-    buffer_size=100_000,
+    capacity=100_000,
     learning_starts=5_000,
     batch_size=32,
     train_every=1,

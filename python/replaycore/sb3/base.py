@@ -38,7 +38,9 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
     The device may be passed positionally, as CleanRL does.
 
     * ``buffer_size`` is in transitions, as in SB3: the buffer keeps
-      ``max(buffer_size // n_envs, 1)`` rows of ``n_envs`` transitions.
+      ``max(buffer_size // n_envs, 1)`` rows of ``n_envs`` transitions. The name is SB3's, which
+      its algorithms pass; replaycore's own buffers, ``TrainConfig`` and the CLI call it
+      ``capacity``.
     * ``optimize_memory_usage`` is accepted and has no effect: replaycore always stores an
       observation once when it is the previous step's ``next_obs`` of the same env, and stores
       ``next_obs`` apart at episode ends, so there is nothing to trade. Unlike SB3, it may be

@@ -260,7 +260,7 @@ def train_actor_learner(
     limiter = SampleToInsertRatio(samples_per_insert=spi, min_size_to_sample=min_size, error_buffer=error_buffer)
     server = ReplayServer(
         buffer,
-        capacity=config.buffer_size,
+        capacity=config.capacity,
         obs_shape=obs_shape,
         obs_dtype=obs_dtype,
         seed=derived_seed(seed, _BUFFER),
