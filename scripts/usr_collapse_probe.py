@@ -2,7 +2,7 @@
 LavaCrossing hard, against UER on the same seed.
 
 python scripts/usr_collapse_probe.py [--buffers usr,uer] [--seed 0] [--steps 500000]
-    [--every 10000] [--out results/diagnostics/usr-collapse] [--plot]
+    [--every 10000] [--out results/diagnostics/usr-collapse] [--clip-targets] [--plot]
 
 Each run is the grid's run (the `cpu` protocol, the same seed), trained again from scratch with
 one observer: every gradient update's batch is summarised, and the summaries are averaged over
@@ -20,6 +20,10 @@ metrics.csv is the grid run's. Per window:
 - ``rare``: the share of sampled transitions whose state has at most ``RARE`` live
   transitions in the buffer (the states USR draws as often as any other);
 - ``loss``: the mean weighted Huber loss.
+
+With ``--clip-targets`` (the ablation) the target network's values are clamped to plus or
+minus the largest |return| an episode can have, so no bootstrapped target can grow past the
+returns the env gives; its runs go to OUT/<buffer>-clipped/seed_<S>.
 
 The runs have no checkpoints: an interrupted probe starts again. After the runs (or with
 ``--plot`` alone, from their probe.csv files) OUT/probe_seed_<S>.png draws the columns over
@@ -79,9 +83,10 @@ class LiveStates:
                 del self.counts[old]
 
 
-def probe(env: str, buffer: str, seed: int, steps: int, every: int, out: Path) -> Path:
+def probe(env: str, buffer: str, seed: int, steps: int, every: int, out: Path, clip_targets: bool = False) -> Path:
     config = run_config("cpu", env, buffer, steps=steps).replace(checkpoint_every=None)
-    run_dir = out / buffer / f"seed_{seed}"
+    run_dir = out / (f"{buffer}-clipped" if clip_targets else buffer) / f"seed_{seed}"
+    bound = largest_return(config)
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
     live = LiveStates(config.capacity)
@@ -97,6 +102,10 @@ def probe(env: str, buffer: str, seed: int, steps: int, every: int, out: Path) -
 
     def observing_update(agent: DQNAgent, batch):
         nonlocal updates
+        if clip_targets and not updates:
+            # The ablation: the target network's values held inside the returns the env can
+            # give, so no bootstrapped target leaves [-bound, bound] (beyond r + gamma bound).
+            agent.target.register_forward_hook(lambda module, inputs, output: output.clamp(-bound, bound))
         with torch.no_grad():
             q = agent.online(torch.as_tensor(batch.obs, device=agent.device))
             q = q.gather(1, torch.as_tensor(batch.action, device=agent.device).view(-1, 1)).squeeze(1)
@@ -187,23 +196,36 @@ def plot(out: Path, buffers: list[str], seed: int, bound: float) -> Path:
     return path
 
 
+def largest_return(config) -> float:
+    """The largest |return| of a LavaCrossing episode in learner units: max_steps (324) times
+    the protocol's reward scale (a goal gives at most +max_steps, lava -max_steps, and a time-out
+    max_steps steps of -1)."""
+    return 324 * config.reward_scale
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", default="lava-hard")
-    parser.add_argument("--buffers", default="usr,uer")
+    parser.add_argument("--buffers", default="usr,uer", help="default: usr,uer")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, default=500_000)
     parser.add_argument("--every", type=int, default=10_000)
     parser.add_argument("--out", type=Path, default=Path("results/diagnostics/usr-collapse"))
+    parser.add_argument(
+        "--clip-targets",
+        action="store_true",
+        help="the ablation: the target network's values clamped to +-the largest true return (OUT/<buffer>-clipped)",
+    )
     parser.add_argument("--plot", action="store_true", help="only draw OUT/probe_seed_S.png from the probe.csv files")
     args = parser.parse_args()
-    buffers = args.buffers.split(",")
+    buffers = args.buffers.split(",")  # with --plot: the folder names under OUT ("usr-clipped")
     if not args.plot:
         torch.set_num_threads(1)
         for buffer in buffers:
-            print(probe(args.env, buffer, args.seed, args.steps, args.every, args.out), flush=True)
-    config = run_config("cpu", args.env, buffers[0], steps=args.steps)
-    print(plot(args.out, buffers, args.seed, bound=324 * config.reward_scale))
+            print(probe(args.env, buffer, args.seed, args.steps, args.every, args.out, args.clip_targets), flush=True)
+        buffers = [f"{b}-clipped" if args.clip_targets else b for b in buffers]
+    config = run_config("cpu", args.env, "uer", steps=args.steps)
+    print(plot(args.out, buffers, args.seed, bound=largest_return(config)))
 
 
 if __name__ == "__main__":
