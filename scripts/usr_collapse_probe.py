@@ -2,7 +2,7 @@
 LavaCrossing hard, against UER on the same seed.
 
 python scripts/usr_collapse_probe.py [--buffers usr,uer] [--seed 0] [--steps 500000]
-    [--every 10000] [--out results/diagnostics/usr-collapse] [--clip-targets] [--plot]
+    [--every 10000] [--out results/diagnostics/usr-collapse] [--clip-targets] [--plot] [--figure PNG]
 
 Each run is the grid's run (the `cpu` protocol, the same seed), trained again from scratch with
 one observer: every gradient update's batch is summarised, and the summaries are averaged over
@@ -158,7 +158,7 @@ PANELS = (
 )
 
 
-def plot(out: Path, buffers: list[str], seed: int, bound: float) -> Path:
+def plot(out: Path, buffers: list[str], seed: int, bound: float, path: Path | None = None) -> Path:
     """One figure of every buffer's probe.csv under ``out``: a panel per row of ``PANELS``,
     a line style per buffer, a colour per column; ``bound`` (the largest true |return| in
     learner units) drawn on the magnitude panel."""
@@ -190,7 +190,8 @@ def plot(out: Path, buffers: list[str], seed: int, bound: float) -> Path:
         axis.legend(fontsize="x-small")
     figure.suptitle(f"What the learner trains on, LavaCrossing hard, seed {seed} (means per window)")
     figure.tight_layout()
-    path = out / f"probe_seed_{seed}.png"
+    path = path or out / f"probe_seed_{seed}.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
@@ -216,6 +217,7 @@ def main() -> None:
         action="store_true",
         help="the ablation: the target network's values clamped to +-the largest true return (OUT/<buffer>-clipped)",
     )
+    parser.add_argument("--figure", type=Path, help="where the figure goes (default: OUT/probe_seed_S.png)")
     parser.add_argument("--plot", action="store_true", help="only draw OUT/probe_seed_S.png from the probe.csv files")
     args = parser.parse_args()
     buffers = args.buffers.split(",")  # with --plot: the folder names under OUT ("usr-clipped")
@@ -225,7 +227,7 @@ def main() -> None:
             print(probe(args.env, buffer, args.seed, args.steps, args.every, args.out, args.clip_targets), flush=True)
         buffers = [f"{b}-clipped" if args.clip_targets else b for b in buffers]
     config = run_config("cpu", args.env, "uer", steps=args.steps)
-    print(plot(args.out, buffers, args.seed, bound=largest_return(config)))
+    print(plot(args.out, buffers, args.seed, bound=largest_return(config), path=args.figure))
 
 
 if __name__ == "__main__":
