@@ -152,7 +152,7 @@ def probe(env: str, buffer: str, seed: int, steps: int, every: int, out: Path, c
 # The figure's panels: (title, y label, columns, log scale).
 PANELS = (
     ("weighted training loss", "loss", ("loss",), True),
-    ("|Q(s, a)| and |target| (learner units)", "magnitude", ("q_abs", "q_max", "target_abs"), True),
+    ("|Q(s, a)| of the batch (learner units; |target| follows it)", "magnitude", ("q_abs", "q_max"), True),
     ("sampled transitions by kind", "share of the batch", ("terminal", "lava", "goal"), False),
     ("samples on rarely visited states", f"share with <= {RARE} live transitions", ("rare",), False),
 )
@@ -167,7 +167,8 @@ def plot(out: Path, buffers: list[str], seed: int, bound: float, path: Path | No
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
+    figure, grid = plt.subplots(2, 2, figsize=(11, 7.5))
+    axes = grid.ravel()
     styles = ("-", "--", ":", "-.")
     for buffer, style in zip(buffers, styles):
         with open(out / buffer / f"seed_{seed}" / "probe.csv", newline="") as handle:
@@ -185,7 +186,9 @@ def plot(out: Path, buffers: list[str], seed: int, bound: float, path: Path | No
             axis.set_yscale("log")
         axis.grid(alpha=0.3)
     axes[1].axhline(bound, color="black", linewidth=0.8)
-    axes[1].annotate("largest true |return|", (0, bound), fontsize="small", va="bottom")
+    axes[1].annotate(
+        "largest true |return|", (0, bound), fontsize="small", va="top", xytext=(0, -4), textcoords="offset points"
+    )
     for axis in axes:
         axis.legend(fontsize="x-small")
     figure.suptitle(f"What the learner trains on, LavaCrossing hard, seed {seed} (means per window)")
