@@ -91,7 +91,7 @@ def probe(env: str, buffer: str, seed: int, steps: int, every: int, out: Path, c
     run_dir.mkdir(parents=True)
     live = LiveStates(config.capacity)
     rows: dict[int, list[list[float]]] = collections.defaultdict(list)
-    lava_reward = -0.5 * config.reward_scale * 324  # lava: -324 x scale; steps: -1 x scale
+    lava_reward = -0.5 * bound  # between lava's -bound and a step's -1 x scale
     updates = 0
     update, add = DQNAgent.update, rc.ReplayBuffer.add
 
