@@ -31,17 +31,7 @@ def run_replaycore(*arguments, cwd, blocked=()):
 # -- train: short runs, the summary line, finished runs, the progress bar ----------------------
 
 
-@pytest.fixture
-def one_thread():
-    """train sets torch's thread count (--threads, default 1); the test restores it."""
-    torch = pytest.importorskip("torch")
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
-def test_train_below_learning_starts_warns_first_and_reports_no_updates(tmp_path, capsys, one_thread):
+def test_train_below_learning_starts_warns_first_and_reports_no_updates(tmp_path, capsys, one_torch_thread):
     out = tmp_path / "short"
     assert main(["train", "--env", "umaze", "--buffer", "uer", "--steps", "300", "--out", str(out)]) == 0
     captured = capsys.readouterr()
@@ -53,7 +43,7 @@ def test_train_below_learning_starts_warns_first_and_reports_no_updates(tmp_path
     assert summary["steps"] == 300 and summary["updates"] == 0
 
 
-def test_train_summary_counts_updates_and_a_finished_run_says_so(tmp_path, capsys, one_thread):
+def test_train_summary_counts_updates_and_a_finished_run_says_so(tmp_path, capsys, one_torch_thread):
     out = tmp_path / "run"
     arguments = [
         "train",
@@ -85,7 +75,7 @@ def test_train_summary_counts_updates_and_a_finished_run_says_so(tmp_path, capsy
     assert json.loads(again.out.strip().splitlines()[-1]) == summary
 
 
-def test_the_library_warns_too_when_a_run_cannot_learn(tmp_path, one_thread):
+def test_the_library_warns_too_when_a_run_cannot_learn(tmp_path, one_torch_thread):
     from _toy_envs import chain_factory
 
     from replaycore.dqn import TrainConfig, train
@@ -126,7 +116,7 @@ def test_a_device_that_does_not_exist_fails_in_one_line_before_any_output(tmp_pa
         assert not out.exists()
 
 
-def test_another_run_in_out_is_refused_in_one_line_that_names_fresh(tmp_path, capsys, one_thread):
+def test_another_run_in_out_is_refused_in_one_line_that_names_fresh(tmp_path, capsys, one_torch_thread):
     out = tmp_path / "run"
     arguments = ["train", "--env", "umaze", "--buffer", "uer", "--steps", "300", "--no-progress", "--out", str(out)]
     assert main(arguments) == 0
@@ -205,7 +195,7 @@ def test_an_unknown_env_fails_in_one_line_before_any_output(tmp_path, capsys, co
     assert not out.exists()
 
 
-def test_train_and_analyze_accept_the_same_gymnasium_id(tmp_path, capsys, one_thread):
+def test_train_and_analyze_accept_the_same_gymnasium_id(tmp_path, capsys, one_torch_thread):
     env_id = "MiniGrid-Empty-5x5-v0"
     assert (
         main(

@@ -45,17 +45,6 @@ def test_plan_lists_every_combination(tmp_path):
     assert {s.status() for s in specs} == {"new"}
 
 
-@pytest.fixture
-def one_torch_thread():
-    """The sweep's workers train on one torch thread; runs compared value for value with them
-    train on one too (float sums differ in their last digits between thread counts)."""
-    torch = pytest.importorskip("torch")
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
 def test_sweep_of_two_runs_then_resume_skip_and_plot(tmp_path, capsys, one_torch_thread):
     from replaycore.dqn.trainer import train
     from replaycore.experiments.protocols import config_for

@@ -23,16 +23,6 @@ def probe_module():
     return module
 
 
-@pytest.fixture
-def one_torch_thread():
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
 def rows(path):
     with open(path, newline="") as handle:
         return list(csv.DictReader(handle))
