@@ -289,23 +289,24 @@ def test_a_curve_of_a_few_close_returns_keeps_a_readable_y_range():
 
 def test_late_loss_is_the_second_half_mean_and_the_table_divides_by_uers(tmp_path):
     from replaycore.experiments.losses import late_loss, loss_markdown
+    from replaycore.experiments.results import load_curves
 
     def run(name, buffer, seed, losses):
         path = tmp_path / name
         path.mkdir()
+        (path / "config.json").write_text(json.dumps({"env": "e", "buffer": buffer, "seed": seed}))
         rows = "".join(f"{10 * (i + 1)},0.0,{loss}\n" for i, loss in enumerate(losses))
         (path / "metrics.csv").write_text("step,eval_return,loss_mean\n" + rows)
-        return Curve("e", buffer, seed, STEPS, np.zeros(2), True, {}, path)
+        (path / "done.json").write_text("{}")
 
-    # Steps 10..40: the second half is steps 30 and 40 (step > 20).
-    curves = [
-        run("u0", "uer", 0, [9.0, 9.0, 1.0, 3.0]),  # late loss 2
-        run("u1", "uer", 1, [0.0, 0.0, 4.0, 4.0]),  # 4: UER's mean is 3
-        run("p0", "per", 0, [5.0, 5.0, 0.3, 0.3]),  # 0.3 = 0.1 x UER's
-        run("p1", "per", 1, [5.0, 5.0, 0.6, 0.6]),  # 0.2 x
-    ]
-    assert late_loss(tmp_path / "u0") == pytest.approx(2.0)
-    assert late_loss(tmp_path / "missing") is None
+    # Steps 10..40: the second half is steps 30 and 40 (step > 20); a blank loss is skipped.
+    run("u0", "uer", 0, [9.0, 9.0, 1.0, 3.0])  # late loss 2
+    run("u1", "uer", 1, [0.0, 0.0, 4.0, 4.0])  # 4: UER's mean is 3
+    run("p0", "per", 0, [5.0, 5.0, 0.3, ""])  # 0.3 = 0.1 x UER's
+    run("p1", "per", 1, [5.0, 5.0, 0.6, 0.6])  # 0.2 x
+    curves = sorted(load_curves(tmp_path), key=lambda c: (c.buffer != "uer", c.seed))
+    assert late_loss(curves[0]) == pytest.approx(2.0)
+    assert late_loss(Curve("e", "uer", 0, STEPS, np.zeros(2), True)) is None  # no loss logged
     table = loss_markdown(curves)
     assert "| e | uer | 2 | 1.00 [0.67, 1.33] (3) |" in table
     assert "| e | per | 2 | 0.15 [0.10, 0.20] |" in table

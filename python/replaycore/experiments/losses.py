@@ -3,17 +3,14 @@ prioritized learner trains on a comparable loss (importance weights that leave a
 hundreds of times below UER's mean its gradient steps are that much smaller).
 
 A run's *late loss* is the mean of ``loss_mean`` (the importance-weighted Huber loss, averaged
-over each logging interval's updates) over the rows of its ``metrics.csv`` in the second half
-of training (step > half of its final step). The table gives, per (env, buffer), the late
-losses of its seeds divided by the mean late loss of that env's UER seeds.
+over each logging interval's updates; ``Curve.losses``) over the second half of training
+(step > half of its final step). The table gives, per (env, buffer), the late losses of its
+seeds divided by the mean late loss of that env's UER seeds.
 """
 
 from __future__ import annotations
 
-import csv
-import math
 from collections import defaultdict
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -24,28 +21,22 @@ from replaycore.experiments.summary import _buffer_rank
 REFERENCE = "uer"
 
 
-def late_loss(run_dir: Path) -> float | None:
-    """Mean ``loss_mean`` over the second half of a run's steps; None when there is none
-    (no metrics, no logged loss, or the column is absent)."""
-    path = Path(run_dir) / "metrics.csv"
-    if not path.exists():
+def late_loss(curve: Curve) -> float | None:
+    """Mean finite ``loss_mean`` over the second half of a run's steps (step > half of its final
+    step); None when the run logged no loss there."""
+    if curve.losses is None or len(curve.steps) == 0:
         return None
-    with open(path, newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    if not rows or "loss_mean" not in rows[0]:
-        return None
-    final_step = int(rows[-1]["step"])
-    values = [float(r["loss_mean"]) for r in rows if int(r["step"]) > final_step / 2 and r["loss_mean"] != ""]
-    values = [v for v in values if math.isfinite(v)]
-    return float(np.mean(values)) if values else None
+    late = curve.losses[curve.steps > curve.steps[-1] / 2]
+    late = late[np.isfinite(late)]
+    return float(np.mean(late)) if late.size else None
 
 
 def late_losses(curves: Sequence[Curve]) -> dict[tuple[str, str], list[float]]:
     """(env, buffer) -> late loss of each finished run with one, in seed order."""
     losses: dict[tuple[str, str], list[float]] = defaultdict(list)
     for curve in sorted(curves, key=lambda c: (c.env, c.buffer, c.seed)):
-        if curve.finished and curve.run_dir is not None:
-            loss = late_loss(curve.run_dir)
+        if curve.finished:
+            loss = late_loss(curve)
             if loss is not None:
                 losses[(curve.env, curve.buffer)].append(loss)
     return dict(losses)

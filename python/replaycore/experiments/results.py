@@ -25,6 +25,9 @@ class Curve:
     # whose settings are equal differ only in the seed and are averaged together.
     settings: dict[str, Any] = field(default_factory=dict)
     run_dir: Path | None = None  # where the run's files are (None: built in memory)
+    # The importance-weighted training loss logged with each evaluation (``loss_mean``), NaN
+    # where none was logged yet; None when the run logs no loss at all.
+    losses: np.ndarray | None = None
 
 
 def flatten(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -67,6 +70,9 @@ def load_curves(root: str | Path) -> list[Curve]:
             continue
         steps = np.array([int(r["step"]) for r in rows], dtype=np.int64)
         returns = np.array([float(r["eval_return"]) for r in rows], dtype=np.float64)
+        losses = None
+        if "loss_mean" in rows[0]:
+            losses = np.array([float(r["loss_mean"] or "nan") for r in rows], dtype=np.float64)
         settings = flatten({k: v for k, v in info.items() if k not in ("env", "buffer", "seed")})
         curves.append(
             Curve(
@@ -78,6 +84,7 @@ def load_curves(root: str | Path) -> list[Curve]:
                 (run / "done.json").exists(),
                 settings,
                 run,
+                losses,
             )
         )
     return curves
