@@ -144,7 +144,13 @@ def seed_bands(curves: list[Curve]) -> list[SeedBand]:
         if len(common) == 0:
             continue
         settings = members[0].settings
-        variant = ", ".join(f"{key.removeprefix('config.')}={settings.get(key)}" for key in differing[env])
+        # A setting this band's runs lack (another buffer's options) is not named: any two
+        # bands still differ in a named one, since at most one of them lacks each key.
+        variant = ", ".join(
+            f"{key.removeprefix('config.')}={settings[key]}"
+            for key in differing[env]
+            if settings.get(key) is not None
+        )
         bands.append(
             SeedBand(
                 env,
