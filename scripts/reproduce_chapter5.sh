@@ -67,11 +67,13 @@ phase_ablation() {
   replaycore collect results/ablations/per-clip-on-scaled-error --out results/ablations/per-clip-on-scaled-error
 }
 
-# A report reads one tree: `merged_report OUT ENVS SOURCE...` copies, for each env, the runs
-# SOURCE/<env>/<buffer> that exist (a later source replaces an earlier one's buffer) into a
-# scratch tree, reports it to OUT, and removes it. Runs not there yet show as missing.
+# A report reads one tree: `merged_report OUT ENVS SOURCE...` copies, for each env, the seeds
+# 0-2 of the runs SOURCE/<env>/<buffer> that exist (a later source replaces an earlier one's
+# buffer) into a scratch tree, reports it to OUT, and removes it. Three seeds of every buffer,
+# as the ablations have, so the grid's lava-hard seeds 3 and 4 do not leave its claims waiting
+# for ablation runs that are not planned. Runs not there yet show as missing.
 merged_report() {
-  local out=$1 envs=$2 merged env source buffer
+  local out=$1 envs=$2 merged env source buffer seed
   shift 2
   merged=$(mktemp -d)
   for env in ${envs//,/ }; do
@@ -80,7 +82,10 @@ merged_report() {
       for buffer in "$source/$env"/*/; do
         [ -d "$buffer" ] || continue
         rm -rf "$merged/$env/$(basename "$buffer")"
-        cp -r "$buffer" "$merged/$env/"
+        mkdir -p "$merged/$env/$(basename "$buffer")"
+        for seed in 0 1 2; do
+          if [ -d "$buffer/seed_$seed" ]; then cp -r "$buffer/seed_$seed" "$merged/$env/$(basename "$buffer")/"; fi
+        done
       done
     done
   done

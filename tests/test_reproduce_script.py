@@ -21,13 +21,15 @@ def run(tmp_path, *phases, workers=None):
     fake = tmp_path / "bin" / "replaycore"
     fake.parent.mkdir(parents=True, exist_ok=True)
     tree = tmp_path / "scratch_tree.txt"
-    # A report of an absolute path (the scratch tree) also records that tree's buffers and
-    # which of its PER runs were configured with batch-normalised weights.
+    # A report of an absolute path (the scratch tree) also records that tree's buffers, which
+    # of its PER runs were configured with batch-normalised weights, and (every such report)
+    # its run folders.
     fake.write_text(
         "#!/usr/bin/env bash\n"
         f'printf "%q " "$@" >> {shlex.quote(str(log))}\necho >> {shlex.quote(str(log))}\n'
         'if [ "$1" = report ] && [ "${2:0:1}" = / ]; then\n'
         f'  (cd "$2" && printf "%s\\n" */* && grep -l \'"weight_normalization": "batch"\' */per/*/config.json || true) > {shlex.quote(str(tree))}\n'
+        f'  (cd "$2" && printf "%s\\n" */*/*) >> {shlex.quote(str(tmp_path / "scratch_seeds.txt"))}\n'
         "fi\n"
     )
     fake.chmod(0o755)
@@ -133,6 +135,11 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
         } == expected
     # Its PER runs are the ablation's: none has batch-normalised weights.
     assert not [entry for entry in listed if entry.endswith("config.json")]
+    # Both scratch trees hold seeds 0-2 of every buffer, as the ablation has, although the
+    # grid has five lava-hard seeds.
+    runs = (tmp_path / "scratch_seeds.txt").read_text().split()
+    assert any(run.startswith("lava-hard/uer/") for run in runs)
+    assert {run.split("/")[2] for run in runs} == {"seed_0", "seed_1", "seed_2"}
     (plot,) = [c for c in calls if c[0] == "plot"]
     assert plot[1:4] == [
         "results/minigrid/lava-hard/uer/seed_1",
