@@ -96,8 +96,6 @@ merged_report() {
 phase_report() {
   replaycore report results/minigrid --out results/reports/minigrid
   replaycore report results/minatar --out results/reports/minatar
-  # The three games every buffer has run first (claim 3 is read on them until all five are done).
-  replaycore report results/minatar --envs breakout,asterix,space-invaders --out results/reports/minatar-three-games
   # The Schaul-settings PER and TER beside the grid's UER, USR and USAR.
   merged_report results/reports/per-schaul-minigrid "$MINIGRID_ENVS" results/minigrid results/ablations/per-schaul
   merged_report results/reports/per-schaul-minatar breakout,asterix,space-invaders \

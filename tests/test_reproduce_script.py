@@ -111,15 +111,13 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
         "results/ablations/per-clip-on-scaled-error",
     }
     reports = [c for c in calls if c[0] == "report"]
-    assert [(c[1], option(c, "--out")) for c in reports[:3]] == [
+    assert [(c[1], option(c, "--out")) for c in reports[:2]] == [
         ("results/minigrid", "results/reports/minigrid"),
         ("results/minatar", "results/reports/minatar"),
-        ("results/minatar", "results/reports/minatar-three-games"),
     ]
-    assert option(reports[2], "--envs") == "breakout,asterix,space-invaders"
     # The Schaul ablation reads scratch trees (the grid's runs, its PER and TER replacing the
     # grid's), removed once each report is written.
-    merged = reports[3:]
+    merged = reports[2:]
     assert [option(c, "--out") for c in merged] == [
         "results/reports/per-schaul-minigrid",
         "results/reports/per-schaul-minatar",
@@ -154,7 +152,7 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
 
 def test_phases_run_alone_and_an_unknown_phase_is_refused(tmp_path):
     done, calls = run(tmp_path, "report")
-    assert done.returncode == 0 and [c[0] for c in calls] == ["report"] * 5 + ["plot", "python"]
+    assert done.returncode == 0 and [c[0] for c in calls] == ["report"] * 4 + ["plot", "python"]
     done, calls = run(tmp_path / "unknown", "lava")
     assert done.returncode == 2 and not calls
     assert "unknown phase 'lava'" in done.stderr
