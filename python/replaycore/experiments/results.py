@@ -147,9 +147,7 @@ def seed_bands(curves: list[Curve]) -> list[SeedBand]:
         # A setting this band's runs lack (another buffer's options) is not named: any two
         # bands still differ in a named one, since at most one of them lacks each key.
         variant = ", ".join(
-            f"{key.removeprefix('config.')}={settings[key]}"
-            for key in differing[env]
-            if settings.get(key) is not None
+            f"{key.removeprefix('config.')}={settings[key]}" for key in differing[env] if settings.get(key) is not None
         )
         bands.append(
             SeedBand(
