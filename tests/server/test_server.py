@@ -188,6 +188,30 @@ def test_a_killed_server_restarts_from_its_checkpoint_and_nothing_acknowledged_i
     assert sum(ray.get(writer.stats.remote())["reconnects"] for writer in writers) >= 1
 
 
+def test_a_writer_whose_waiting_call_died_with_the_server_resends_everything_on_its_next_chunk(tmp_path):
+    # Both of the writer's calls wait on the limiter when the server dies. Its next chunk finds
+    # them answered by the death and reconnects, which puts every kept chunk, its own too, back
+    # in flight in one call: it has nothing left to send, and a free slot.
+    limiter = rs.SampleToInsertRatio(samples_per_insert=1.0, min_size_to_sample=16, error_buffer=32.0)
+    server = rs.ReplayServer(
+        "uer", capacity=10_000, obs_shape=OBS_SHAPE, rate_limiter=limiter, checkpoint_dir=tmp_path,
+        checkpoint_every=16, num_cpus=0,
+    )  # fmt: skip
+    writer = server.writer(chunk_size=8, max_in_flight=2, chunks_per_call=4, timeout=2.0)
+    rows = (step_rows(0, 1, t, 7) for t in range(200))
+    deadline = time.monotonic() + 60
+    while server.stats()["waiting_inserts"] < 2:
+        assert time.monotonic() < deadline, "no insert ever waited on the limiter"
+        for _ in range(8):
+            writer.add_batch(*next(rows))
+    ray.kill(server.actor, no_restart=False)
+    server.stats()  # answered by the restarted server: the waiting calls have failed by now
+    write_through_timeouts(server, writer, rows, 16)
+    check_exact(server, {(0, 0): 200}, length=7)
+    assert writer.reconnects >= 1 and server.stats()["duplicate_chunks"] == 0
+    writer.close()
+
+
 def test_a_writer_killed_mid_chunk_loses_only_its_unsent_rows():
     server = rs.ReplayServer("uer", capacity=50_000, obs_shape=OBS_SHAPE, num_cpus=0)
     writer = stream_writer(server, 5, chunk_size=50, length=13)

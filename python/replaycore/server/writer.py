@@ -363,15 +363,17 @@ class Writer:
         max_in_flight calls are out. With max_in_flight out, fewer than chunks_per_call chunks
         wait for a later call unless ``force``; more wait for the oldest call's answer."""
         while self._sent_through < self._seq:
+            # A reconnect inside _reap or _drain puts every kept chunk back in flight, so either
+            # may leave nothing to send.
             if len(self._in_flight) >= self._max_in_flight:
                 self._reap()
             if len(self._in_flight) >= self._max_in_flight:
                 if not force and self._seq - self._sent_through < self._chunks_per_call:
                     return
                 self._drain(self._max_in_flight - 1)
-                continue  # a reconnect inside _drain may have sent the rest already
-            first = self._sent_through + 1
-            self._submit(list(range(first, min(self._seq, first + self._chunks_per_call - 1) + 1)))
+            elif self._sent_through < self._seq:
+                first = self._sent_through + 1
+                self._submit(list(range(first, min(self._seq, first + self._chunks_per_call - 1) + 1)))
 
     def _reap(self) -> None:
         """Takes the answers of the oldest calls that have one, without waiting."""
