@@ -7,21 +7,19 @@ from importlib.metadata import PackageNotFoundError, version
 
 from replaycore import _moved
 from replaycore.batch import Batch, Transitions
+from replaycore.buffers import BUFFERS, SAMPLERS, BetaSchedule, Priorities, ReplayBuffer, load, make_buffer
+
+# BEGIN GENERATED: imports (scripts/generate.py, one class per row of SAMPLERS)
 from replaycore.buffers import (
-    BUFFERS,
-    SAMPLERS,
-    BetaSchedule,
-    Priorities,
-    PrioritizedReplay,
-    PrioritizedStateReplay,
-    ReplayBuffer,
-    TopologicalReplay,
     UniformReplay,
-    UniformStateActionReplay,
+    PrioritizedReplay,
+    TopologicalReplay,
     UniformStateReplay,
-    load,
-    make_buffer,
+    UniformStateActionReplay,
+    PrioritizedStateReplay,
 )
+
+# END GENERATED
 from replaycore.encoders import ExactHash, RandomProjection, StateEncoder
 from replaycore.vector_env import VectorEnvAdder
 
@@ -39,18 +37,20 @@ __all__ = [
     "Priorities",
     "Batch",
     "ExactHash",
-    "PrioritizedReplay",
-    "PrioritizedStateReplay",
     "RandomProjection",
     "ReplayBuffer",
     "StateEncoder",
-    "TopologicalReplay",
     "Transitions",
-    "UniformReplay",
-    "UniformStateActionReplay",
-    "UniformStateReplay",
     "VectorEnvAdder",
     "make_buffer",
     "load",
     "__version__",
+    # BEGIN GENERATED: names (scripts/generate.py)
+    "UniformReplay",
+    "PrioritizedReplay",
+    "TopologicalReplay",
+    "UniformStateReplay",
+    "UniformStateActionReplay",
+    "PrioritizedStateReplay",
+    # END GENERATED
 ]

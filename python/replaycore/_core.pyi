@@ -93,6 +93,7 @@ class ReplayCore(metaclass=_Pybind11Type):
         *,
         # The sampler options (OPTIONS, the core's option table, in its order); a sampler
         # refuses the options it does not read.
+        # BEGIN GENERATED: options (scripts/generate.py, from OPTIONS)
         alpha: _Float = 0.6,
         beta: _Float = 0.4,
         eps: _Float = 1e-06,
@@ -103,6 +104,7 @@ class ReplayCore(metaclass=_Pybind11Type):
         n_step: _Int = 1,
         gamma: _Float = 0.99,
         weight_normalization: str = "memory",
+        # END GENERATED
     ) -> None: ...
     def add(
         self,

@@ -22,26 +22,11 @@ def test_the_summary_order_is_the_table_order():
     assert BUFFER_ORDER == tuple(rc.BUFFERS)
 
 
-def test_the_readme_table_lists_the_table_rows_in_order():
-    rows = re.findall(r"^\| `(\w+)` \| `(\w+)` \|", README.read_text(), flags=re.MULTILINE)
-    assert rows == [(name, cls.__name__) for name, cls in rc.BUFFERS.items()]
-
-
 def test_the_sb3_buffers_follow_the_table():
     sb3 = pytest.importorskip("replaycore.sb3")
     assert list(sb3.SB3_BUFFERS) == list(rc.BUFFERS)
     for name, cls in sb3.SB3_BUFFERS.items():
         assert cls.replaycore_class is rc.BUFFERS[name]
-        assert getattr(sb3, cls.__name__) is cls and cls.__name__ in sb3.__all__  # importable by name
-
-
-def test_every_buffer_and_its_sb3_class_is_in_the_reference_and_the_docs_home():
-    docs = README.parent / "docs"
-    buffers, sb3_page, home = ((docs / p).read_text() for p in ("reference/buffers.md", "reference/sb3.md", "index.md"))
-    for name, cls in rc.BUFFERS.items():
-        assert f"::: replaycore.{cls.__name__}\n" in buffers
-        assert f"- {cls.__name__}Buffer\n" in sb3_page
-        assert f"({name.upper()})" in home
 
 
 def test_the_sweep_help_names_every_buffer_as_its_default(capsys):
@@ -92,28 +77,18 @@ def test_the_sb3_buffers_name_the_buffers_that_take_an_option():
         sb3.UniformStateReplayBuffer(16, space, gym.spaces.Discrete(2), alpha=0.5)
 
 
-def test_every_row_is_exported_by_its_class_name():
-    import replaycore.buffers as buffers
-
+def test_every_row_names_a_core_sampler():
     assert rc.BUFFERS == {row.name: row.cls for row in rc.SAMPLERS}
     for row in rc.SAMPLERS:
-        assert row.core in _core.SAMPLERS and row.summary and row.label == row.name.upper()
-        for module in (rc, buffers):
-            assert getattr(module, row.cls.__name__) is row.cls and row.cls.__name__ in module.__all__
+        assert row.core in _core.SAMPLERS and row.summary and row.draws and row.label == row.name.upper()
 
 
-def test_every_page_and_description_that_lists_the_samplers_lists_them_all():
-    root = README.parent
-    home = (root / "docs" / "index.md").read_text()
-    for row in rc.SAMPLERS:
-        assert f"({row.label})" in home, row.name
-    soak = (root / "docs" / "reliability.md").read_text().split("## Soak")[1].split("## ")[0]
-    integrations = (root / "docs" / "integrations.md").read_text()
-    guide = (root / "docs" / "guide" / "samplers.md").read_text()
+def test_the_soak_page_has_a_measured_row_of_every_sampler():
+    # The other pages' tables are generated (scripts/generate.py, tests/tooling/test_generated.py);
+    # the soak's rows are measurements.
+    soak = (README.parent / "docs" / "reliability.md").read_text().split("## Soak")[1].split("## ")[0]
     for row in rc.SAMPLERS:
         assert re.search(rf"^\| {row.name} \| 10,000,000 \|", soak, re.M), row.name
-        assert f"| `{row.cls.__name__}` ({row.label}) | `{row.cls.__name__}Buffer` |" in integrations, row.name
-        assert f"| `{row.name}` | `{row.cls.__name__}` |" in guide, row.name
 
 
 @pytest.mark.parametrize("command", ["train", "sweep", "analyze"])

@@ -25,17 +25,14 @@ def test_the_constructors_take_the_core_defaults():
     assert buffer._core.options == dict(DEFAULTS)
 
 
-def test_the_stubs_state_the_core_defaults():
+def test_the_stubs_state_the_core_storage_defaults():
+    # The option keywords are generated from the table (scripts/generate.py); these are not.
     tree = ast.parse((ROOT / "python" / "replaycore" / "_core.pyi").read_text())
     init = next(node for node in ast.walk(tree) if isinstance(node, ast.ClassDef) and node.name == "ReplayCore")
     method = next(node for node in init.body if isinstance(node, ast.FunctionDef) and node.name == "__init__")
     arguments = method.args.args[-len(method.args.defaults) :]
     storage = {arg.arg: ast.literal_eval(default) for arg, default in zip(arguments, method.args.defaults)}
-    options = {
-        arg.arg: ast.literal_eval(default) for arg, default in zip(method.args.kwonlyargs, method.args.kw_defaults)
-    }
     assert storage == dict(STORAGE_DEFAULTS)
-    assert list(options.items()) == list(DEFAULTS.items())  # the table's order
 
 
 def test_the_buffers_take_the_core_storage_defaults():
@@ -49,39 +46,6 @@ def test_the_buffers_take_the_core_storage_defaults():
 
 # The defaults as the library states them: the core's, with sampler names by their short name.
 SHOWN = {**DEFAULTS, **rc.TopologicalReplay.shown_defaults}
-
-
-def _stated_defaults(text):
-    for name, value in SHOWN.items():
-        found = re.search(rf"\b{name}=([^,`\s]+)", text)
-        assert found, name
-        shown = found.group(1)
-        assert (shown.strip('"') if isinstance(value, str) else float(shown)) == value, (name, shown)
-
-
-def test_the_readme_states_the_core_defaults():
-    text = (ROOT / "README.md").read_text()
-    options = text[text.index("Options: PER") :]
-    _stated_defaults(options[: options.index("\n\n")])
-
-
-def test_the_samplers_guide_states_the_core_defaults():
-    guide = ROOT / "docs" / "guide" / "samplers.md"
-    if not guide.exists():
-        pytest.skip("no samplers guide in this tree")
-    rows = [line for line in guide.read_text().splitlines() if line.startswith("| `")]
-    _stated_defaults("\n".join(rows))
-    # Each sampler's row states exactly the options its sampler reads ("PER's": PER's own;
-    # "every buffer": those every sampler reads, stated once, in the first row).
-    every = {name for name, option in OPTIONS.items() if set(option.samplers) == set(rc_core.SAMPLERS)}
-    for line in rows:
-        short = line.split("`")[1]
-        stated = set(re.findall(r"`(\w+)=", re.split(r"(?<!\\)\|", line)[4])) - {"track_states"}
-        if "PER's" in line:
-            stated |= set(rc.PrioritizedReplay.option_names()) - every
-        if "every buffer" not in line:
-            stated |= every
-        assert stated == set(rc.BUFFERS[short].option_names()), short
 
 
 def test_the_option_table_says_which_samplers_read_each_option():

@@ -32,7 +32,8 @@ class Sampler:
     follow from the class."""
 
     cls: type[ReplayBuffer]
-    summary: str  # one line, for help texts and tables
+    summary: str  # one line of plain text, for help texts
+    draws: str  # what it draws, one line of Markdown, for the tables of the README and the docs
     name: str = field(init=False)
     core: str = field(init=False)
     label: str = field(init=False)
@@ -50,12 +51,37 @@ class Sampler:
 
 
 SAMPLERS: tuple[Sampler, ...] = (
-    Sampler(UniformReplay, "uniform over transitions"),
-    Sampler(PrioritizedReplay, "transitions by TD error (Schaul et al., 2016)"),
-    Sampler(TopologicalReplay, "backward sweeps from terminal states, mixed with PER (Hong et al., 2021)"),
-    Sampler(UniformStateReplay, "uniform over states, then over a state's transitions"),
-    Sampler(UniformStateActionReplay, "uniform over (state, action) pairs, then over their transitions"),
-    Sampler(PrioritizedStateReplay, "states by their transitions' mean TD error, then uniform"),
+    Sampler(
+        UniformReplay,
+        "uniform over transitions",
+        "every live transition equally (Lin 1992; Mnih et al. 2015)",
+    ),
+    Sampler(
+        PrioritizedReplay,
+        "transitions by TD error (Schaul et al., 2016)",
+        r"transition *i* with probability ∝ (\|δᵢ\| + ε)^α, with importance weights (Schaul et al. 2016)",
+    ),
+    Sampler(
+        TopologicalReplay,
+        "backward sweeps from terminal states, mixed with PER (Hong et al., 2021)",
+        "backwards from terminal states along a reverse graph of states, mixed with PER (Hong et al. 2021)",
+    ),
+    Sampler(
+        UniformStateReplay,
+        "uniform over states, then over a state's transitions",
+        "every live **state** equally, then one of its transitions (thesis Def. 4.4)",
+    ),
+    Sampler(
+        UniformStateActionReplay,
+        "uniform over (state, action) pairs, then over their transitions",
+        "every live **(state, action)** pair equally (thesis §5.2)",
+    ),
+    Sampler(
+        PrioritizedStateReplay,
+        "states by their transitions' mean TD error, then uniform",
+        r"a live **state** with probability ∝ (its mean \|δ\| + ε)^α, then one of its transitions, with importance"
+        " weights toward USR (thesis §6.2)",
+    ),
 )
 
 BUFFERS: dict[str, type[ReplayBuffer]] = {row.name: row.cls for row in SAMPLERS}

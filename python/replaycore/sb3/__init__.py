@@ -17,28 +17,34 @@ from replaycore._extras import require
 require("stable_baselines3", "replaycore.sb3")
 
 from replaycore.sb3.base import ReplaycoreReplayBuffer  # noqa: E402
+from replaycore.sb3.buffers import SB3_BUFFERS  # noqa: E402
+
+# BEGIN GENERATED: imports (scripts/generate.py, one class per row of replaycore.SAMPLERS)
 from replaycore.sb3.buffers import (  # noqa: E402
-    SB3_BUFFERS,
-    PrioritizedReplayBuffer,
-    PrioritizedStateReplayBuffer,
-    TopologicalReplayBuffer,
     UniformReplayBuffer,
-    UniformStateActionReplayBuffer,
+    PrioritizedReplayBuffer,
+    TopologicalReplayBuffer,
     UniformStateReplayBuffer,
+    UniformStateActionReplayBuffer,
+    PrioritizedStateReplayBuffer,
 )
+
+# END GENERATED
 from replaycore.sb3.dqn import DQN  # noqa: E402
 from replaycore.sb3.samples import WeightedDictReplayBufferSamples, WeightedReplayBufferSamples  # noqa: E402
 
 __all__ = [
     "DQN",
     "SB3_BUFFERS",
-    "PrioritizedReplayBuffer",
-    "PrioritizedStateReplayBuffer",
     "ReplaycoreReplayBuffer",
-    "TopologicalReplayBuffer",
-    "UniformReplayBuffer",
-    "UniformStateActionReplayBuffer",
-    "UniformStateReplayBuffer",
     "WeightedDictReplayBufferSamples",
     "WeightedReplayBufferSamples",
+    # BEGIN GENERATED: names (scripts/generate.py)
+    "UniformReplayBuffer",
+    "PrioritizedReplayBuffer",
+    "TopologicalReplayBuffer",
+    "UniformStateReplayBuffer",
+    "UniformStateActionReplayBuffer",
+    "PrioritizedStateReplayBuffer",
+    # END GENERATED
 ]
