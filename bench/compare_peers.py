@@ -42,7 +42,7 @@ import numpy as np
 from bench.memory import in_fresh_process
 from bench.peers import PEERS, Replaycore
 from bench.timing import args_runner, call_runner, machine, round_ratio, shuffled_rounds, summarise, time_blocks
-from replaycore.buffers.registry import NAMES
+from replaycore.buffers.registry import NAMES, make_buffer
 from bench.workload import (
     BATCH,
     CAPACITY,
@@ -55,8 +55,10 @@ from bench.workload import (
 )
 
 KINDS = NAMES  # every sampler of the table (replaycore.buffers.registry.SAMPLERS)
+# The samplers whose update_priorities does work, as their buffers (with defaults) say.
+PRIORITY_KINDS = tuple(k for k in KINDS if make_buffer(k, capacity=2, obs_shape=(1,)).priorities is not None)
 N_STEP_PEERS = ("cpprb", "sb3")  # peers with n-step returns (their adapters take n_step)
-CONTINUOUS_KINDS = ("uer", "usr")  # the samplers a continuous-control user picks (usar refuses)
+CONTINUOUS_KINDS = ("uer", "usr")  # a chosen subset: the samplers a continuous-control user picks (usar refuses)
 CONTINUOUS_PEERS = ("cpprb", "sb3")  # peers whose adapters take action_dim
 
 # name: (numerator case, denominator case or "fastest peer <op>", bound, what it checks)
@@ -99,7 +101,7 @@ def build_cases(args, frames):
         batch_args = rc.batch_args(chunk, 8)
         cases.append((f"add_batch8.replaycore.{kind}", args_runner(rc.add_batch, batch_args), 8, args.calls // 8))
         cases.append((f"sample.replaycore.{kind}", call_runner(rc.sample), 1, args.calls))
-        if kind in ("per", "psr"):  # the samplers whose update_priorities does work
+        if kind in PRIORITY_KINDS:
             td = np.random.default_rng(0).random(BATCH)
             cases.append((f"{kind}.replaycore.{kind}", call_runner(rc.sample_and_update, td), 1, args.calls))
         if args.n_step:
@@ -244,7 +246,8 @@ def memory(args):
     floor = n * int(np.prod(OBS_SHAPE)) + n * (8 + 4 + 1 + 1)  # obs once + action, reward, terminated, truncated
     out = {"transitions": n, "floor_bytes": floor, "bound_bytes": int(1.15 * floor), "layouts": []}
     for layout in ("uer-notrack", "uer", "per-notrack", "per", "usr", "ter", "sb3"):
-        # One fresh process per layout, so each measures its own buffer's resident memory.
+        # Chosen layouts, not every sampler (bench.memory builds each by name). One fresh
+        # process per layout, so each measures its own buffer's resident memory.
         result = in_fresh_process("bench.memory", layout, "--transitions", str(n))
         result["buffer_bytes"] = result["rss_after"] - result["rss_before"]
         result["peak_minus_before"] = result["peak_rss"] - result["rss_before"]

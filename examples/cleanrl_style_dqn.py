@@ -150,7 +150,7 @@ def main() -> None:
         handle_timeout_termination=False,
         n_step=args.n_step,
         gamma=args.gamma,
-        **({} if args.buffer in ("uer", "per") else {"encoder": rc.ExactHash()}),
+        **({"encoder": rc.ExactHash()} if rc.BUFFERS[args.buffer].draws_by_state() else {}),
     )
 
     start_time = time.time()

@@ -93,7 +93,7 @@ def main() -> None:
 
     buffer_class = SB3_BUFFERS[args.buffer]
     # MinAtar observations are discrete, so exact state keys.
-    buffer_kwargs = {} if args.buffer in ("uer", "per") else {"encoder": rc.ExactHash()}
+    buffer_kwargs = {"encoder": rc.ExactHash()} if rc.BUFFERS[args.buffer].draws_by_state() else {}
     model = DQN(
         "CnnPolicy",  # with MinAtar's small network: SB3's default NatureCNN needs images of 36x36 or more
         make_env(args.game, seed=args.seed),

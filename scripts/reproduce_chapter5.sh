@@ -14,7 +14,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 WORKERS="${WORKERS:-2}"
-BUFFERS=uer,per,ter,usr,usar
+BUFFERS=uer,per,ter,usr,usar  # chapter 5's chosen grid, not every sampler (PSR is chapter 6's)
 LAVA_HARD_STEPS=500000  # from the lava-hard pilots (docs/reproduction.md#lava-hard-pilots-and-horizon)
 MINIGRID_ENVS=simple-crossing,lava-easy,lava-hard
 MINATAR_GAMES=freeway,breakout,asterix,space-invaders,seaquest

@@ -21,14 +21,11 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from replaycore.sb3 import PrioritizedReplayBuffer, UniformReplayBuffer, UniformStateReplayBuffer
+from replaycore.sb3 import SB3_BUFFERS
 
-BUFFERS = {
-    "sb3": ReplayBuffer,
-    "uer": UniformReplayBuffer,
-    "per": PrioritizedReplayBuffer,
-    "usr": UniformStateReplayBuffer,
-}
+# The study's chosen grid, not every sampler: SB3's own buffer against UER, PER and USR (USAR
+# keys actions, which are continuous here; TER and PSR add nothing to this question).
+BUFFERS = {"sb3": ReplayBuffer, **{name: SB3_BUFFERS[name] for name in ("uer", "per", "usr")}}
 
 
 def run(name: str, seed: int, steps: int) -> dict:

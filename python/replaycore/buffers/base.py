@@ -117,6 +117,12 @@ class ReplayBuffer:
         """The sampler options this buffer takes (``alpha``, ``n_step``, ...), in the core table's order."""
         return options_read_by(cls.sampler)
 
+    @classmethod
+    def draws_by_state(cls) -> bool:
+        """Whether the sampler draws by state key (USR, USAR, PSR, TER), so keys every
+        observation with its ``encoder`` and refuses ``track_states=False``."""
+        return bool(_core.SAMPLERS[cls.sampler])
+
     def _checked_options(self, options: dict[str, Any]) -> dict[str, Any]:
         # Types here, ranges in the core. An option this sampler does not read is a TypeError, as
         # an unexpected keyword is, naming the buffers that take it.
@@ -199,7 +205,7 @@ class ReplayBuffer:
                 raise ValueError("state_keys: must be None when track_states=False")
             if encoder is not None:
                 raise ValueError("encoder: must be None when track_states=False")
-            if _core.SAMPLERS[self.sampler]:
+            if self.draws_by_state():
                 raise ValueError(f"track_states: {self.name} draws by state and needs track_states=True")
         elif encoder is None:
             encoder = RandomProjection(seed=seed)
