@@ -9,6 +9,7 @@ cannot see, and the ranges of values the core never gets.
 
 from __future__ import annotations
 
+import math
 import numbers
 import secrets
 from collections.abc import Mapping
@@ -42,6 +43,16 @@ def real(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name}: expected a real number, got {type(value).__name__} {value!r}")
     return float(value)
+
+
+def optional_positive_real(name: str, value: Any) -> float | None:
+    """A finite real number > 0, or None."""
+    if value is None:
+        return None
+    number = real(name, value)
+    if not (number > 0 and math.isfinite(number)):
+        raise ValueError(f"{name}: expected a finite real number > 0 or None, got {value!r}")
+    return number
 
 
 def shape(name: str, value: Any) -> tuple[int, ...]:

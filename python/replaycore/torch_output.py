@@ -18,16 +18,15 @@ Copies per array, for a batch the buffer has just sampled (its arrays are fresh 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
+from replaycore._extras import require
 from replaycore.batch import Batch
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     import torch
-
-    from replaycore.buffers.base import ReplayBuffer
 
 __all__ = ["TorchBatch", "batch_to_torch", "resolve_device", "sample_torch", "to_tensor"]
 
@@ -52,9 +51,14 @@ class TorchBatch(NamedTuple):
     discount: torch.Tensor | None = None
 
 
-def _import_torch() -> Any:
-    from replaycore._extras import require
+class _Sampled(Protocol):
+    """What sample_torch needs of a buffer (any replaycore buffer); a protocol, so that this
+    module, which the buffers import, does not import them."""
 
+    def sample(self, batch_size: int) -> Batch: ...
+
+
+def _import_torch() -> Any:
     return require("torch", "replaycore's torch output")
 
 
@@ -139,7 +143,7 @@ def batch_to_torch(batch: Batch, device: Any = None, *, pin_memory: bool | None 
 
 
 def sample_torch(
-    buffer: ReplayBuffer, batch_size: int, device: Any = None, *, pin_memory: bool | None = None
+    buffer: _Sampled, batch_size: int, device: Any = None, *, pin_memory: bool | None = None
 ) -> TorchBatch:
     """``buffer.sample(batch_size)`` as a :class:`TorchBatch` on ``device``."""
     return batch_to_torch(buffer.sample(batch_size), device, pin_memory=pin_memory)

@@ -18,6 +18,13 @@ def test_every_buffer_names_a_core_sampler_and_every_core_sampler_has_a_buffer()
     assert all(name == cls.name for name, cls in rc.BUFFERS.items())
 
 
+def test_the_classes_the_buffer_layer_knows_are_the_table_rows_in_order():
+    # base.py finds a checkpoint's class and an option's takers without importing the table
+    from replaycore.buffers.base import _buffer_classes
+
+    assert _buffer_classes() == [row.cls for row in rc.SAMPLERS]
+
+
 def test_the_summary_order_is_the_table_order():
     assert BUFFER_ORDER == tuple(rc.BUFFERS)
 

@@ -111,6 +111,8 @@ class ReplayBuffer:
             for name in options_read_by(cls.sampler)
         ]
         cls.__signature__ = inspect.Signature(common[1:] + own)
+        if "sampler" in cls.__dict__:
+            _CLASSES.setdefault(cls.sampler, cls)  # the first class of a core sampler is its buffer
 
     @classmethod
     def option_names(cls) -> tuple[str, ...]:
@@ -130,8 +132,6 @@ class ReplayBuffer:
         checked = {}
         for name, value in options.items():
             if name not in own:
-                from replaycore.buffers.registry import refuse_option
-
                 refuse_option(type(self), name)
             checked[name] = OPTIONS[name].check(value)
         return checked
@@ -322,14 +322,10 @@ class ReplayBuffer:
     def load(cls, path: str | os.PathLike[str]) -> ReplayBuffer:
         """Loads a checkpoint written by :meth:`save`; raises ValueError when the file holds
         another kind of buffer than ``cls`` (``ReplayBuffer.load`` accepts any kind)."""
-        from replaycore.buffers.checkpoint import load
-
         return load(path, expected=None if cls is ReplayBuffer else cls)
 
     def __reduce__(self):
         # Pickle goes through the checkpoint format (one copy of the data in memory).
-        from replaycore.buffers.checkpoint import from_bytes
-
         return from_bytes, (self._core.to_bytes(),)
 
     @classmethod
@@ -514,3 +510,78 @@ def _path(path: Any) -> str:
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path: expected a str or os.PathLike, got {type(path).__name__} {path!r}")
     return os.fsdecode(path)
+
+
+# -- the buffer classes by core sampler -------------------------------------------------
+# Each buffer class registers itself here when it is defined (__init_subclass__), so the
+# buffer layer finds a checkpoint's class, and the classes that take an option, without
+# importing the table of samplers (registry.py), which imports the classes.
+_CLASSES: dict[str, type[ReplayBuffer]] = {}
+
+
+def _buffer_classes() -> list[type[ReplayBuffer]]:
+    """The buffer classes, in the core's table order (kSamplers, SAMPLERS' order)."""
+    order = list(_core.SAMPLERS)
+    return sorted(_CLASSES.values(), key=lambda cls: order.index(cls.sampler))
+
+
+def short_name(core: str) -> str:
+    """The short name of the core sampler ``core``."""
+    return _CLASSES[core].name
+
+
+def core_sampler(argument: str, value: Any, accepted: tuple[str, ...]) -> str:
+    """A sampler given by short name (``"per"``) or core name (``"prioritized"``) as its core
+    name, which must be one of ``accepted``; ValueError naming ``argument`` otherwise."""
+    if isinstance(value, str):
+        cls = next((cls for cls in _buffer_classes() if value in (cls.name, cls.sampler)), None)
+        if cls is not None and cls.sampler in accepted:
+            return cls.sampler
+    expected = ", ".join(repr(short_name(core)) for core in accepted)
+    raise ValueError(f"{argument}: expected one of {expected}, got {value!r}")
+
+
+def options_of(cls: type[ReplayBuffer]) -> frozenset[str]:
+    """The keyword arguments ``cls`` takes: the common ones and its sampler's options."""
+    common = {p for p in inspect.signature(ReplayBuffer.__init__).parameters if p not in ("self", "options")}
+    return frozenset(common | set(cls.option_names()))
+
+
+def refuse_option(cls: type[ReplayBuffer], name: str) -> None:
+    """TypeError: ``cls`` takes no option ``name``; names the buffers that take it."""
+    takers = [other.name for other in _buffer_classes() if name in options_of(other)]
+    where = (
+        f"{name} is an option of {', '.join(takers)}"
+        if takers
+        else f"expected some of {', '.join(sorted(options_of(cls)))}"
+    )
+    raise TypeError(f"{name}: {cls.name} ({cls.__name__}) takes no option {name!r}; {where}")
+
+
+# -- checkpoints and pickles, loaded back into the right class ---------------------------
+def _wrap(core: Any, expected: type[ReplayBuffer] | None) -> ReplayBuffer:
+    cls = _CLASSES[core.sampler]
+    if expected is not None and not issubclass(cls, expected):
+        raise ValueError(
+            f"the checkpoint holds a {cls.__name__} ({cls.name!r}), expected a {expected.__name__} ({expected.name!r})"
+        )
+    return cls._wrap(core)
+
+
+def load(path: str | os.PathLike[str], expected: type[ReplayBuffer] | None = None) -> ReplayBuffer:
+    """Loads a checkpoint written by ``buffer.save(path)`` as the buffer class it was saved from.
+
+    A truncated or corrupted file, another format version or a file that is not a replaycore
+    checkpoint raises ValueError and creates nothing.
+    """
+    path = _path(path)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"no checkpoint at {path!r}")
+    return _wrap(_core.ReplayCore.load(path), expected)
+
+
+def from_bytes(data: bytes) -> ReplayBuffer:
+    """Inverse of pickling a buffer (``pickle.loads`` calls this)."""
+    if not isinstance(data, bytes):
+        raise TypeError(f"data: expected bytes, got {type(data).__name__}")
+    return _wrap(_core.ReplayCore.from_bytes(data), None)

@@ -14,7 +14,22 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from replaycore.buffers.base import ReplayBuffer
+__all__ = [
+    "BUFFERS",
+    "NAMES",
+    "SAMPLERS",
+    "Sampler",
+    "check_options",
+    "core_sampler",
+    "keeps_priorities",
+    "make_buffer",
+    "options_of",
+    "refuse_option",
+    "sampler_row",
+    "short_name",
+]
+
+from replaycore.buffers.base import ReplayBuffer, core_sampler, options_of, refuse_option, short_name
 from replaycore.buffers.options import OPTIONS
 from replaycore.buffers.prioritized import PrioritizedReplay
 from replaycore.buffers.prioritized_state import PrioritizedStateReplay
@@ -86,7 +101,6 @@ SAMPLERS: tuple[Sampler, ...] = (
 
 BUFFERS: dict[str, type[ReplayBuffer]] = {row.name: row.cls for row in SAMPLERS}
 NAMES: tuple[str, ...] = tuple(BUFFERS)  # the short names, in the table's order
-_ROW_OF_CORE = {row.core: row for row in SAMPLERS}
 
 
 def sampler_row(name: str) -> Sampler:
@@ -97,41 +111,6 @@ def sampler_row(name: str) -> Sampler:
         if row.name == name.lower():
             return row
     raise ValueError(f"unknown buffer {name!r}; expected one of {', '.join(NAMES)}")
-
-
-def short_name(core: str) -> str:
-    """The short name of the core sampler ``core``."""
-    return _ROW_OF_CORE[core].name
-
-
-def core_sampler(argument: str, value: Any, accepted: tuple[str, ...]) -> str:
-    """A sampler given by short name (``"per"``) or core name (``"prioritized"``) as its core
-    name, which must be one of ``accepted``; ValueError naming ``argument`` otherwise."""
-    if isinstance(value, str):
-        row = next((row for row in SAMPLERS if value in (row.name, row.core)), None)
-        if row is not None and row.core in accepted:
-            return row.core
-    expected = ", ".join(repr(short_name(core)) for core in accepted)
-    raise ValueError(f"{argument}: expected one of {expected}, got {value!r}")
-
-
-def options_of(cls: type[ReplayBuffer]) -> frozenset[str]:
-    """The keyword arguments ``cls`` takes: the common ones and its sampler's options."""
-    import inspect
-
-    common = {p for p in inspect.signature(ReplayBuffer.__init__).parameters if p not in ("self", "options")}
-    return frozenset(common | set(cls.option_names()))
-
-
-def refuse_option(cls: type[ReplayBuffer], name: str) -> None:
-    """TypeError: ``cls`` takes no option ``name``; names the buffers that take it."""
-    takers = [row.name for row in SAMPLERS if name in options_of(row.cls)]
-    where = (
-        f"{name} is an option of {', '.join(takers)}"
-        if takers
-        else f"expected some of {', '.join(sorted(options_of(cls)))}"
-    )
-    raise TypeError(f"{name}: {cls.name} ({cls.__name__}) takes no option {name!r}; {where}")
 
 
 def check_options(cls: type[ReplayBuffer], names: Any) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from replaycore.buffers.base import ReplayBuffer
+from replaycore.buffers.base import ReplayBuffer, core_sampler, short_name
 from replaycore.buffers.options import MIX_WITH
 from replaycore.buffers.priorities import PriorityMembers
 
@@ -37,8 +37,6 @@ class TopologicalReplay(PriorityMembers, ReplayBuffer):
 
     def _checked_options(self, options: dict[str, Any]) -> dict[str, Any]:
         if "mix_with" in options:  # a short name ("per", "uer") or the core's ("prioritized", "uniform")
-            from replaycore.buffers.registry import core_sampler
-
             options = {**options, "mix_with": core_sampler("mix_with", options["mix_with"], MIX_WITH)}
         return super()._checked_options(options)
 
@@ -49,8 +47,6 @@ class TopologicalReplay(PriorityMembers, ReplayBuffer):
     @property
     def mix_with(self) -> str:
         """The short name of the sampler the mixed rows come from: ``"per"`` or ``"uer"``."""
-        from replaycore.buffers.registry import short_name
-
         return short_name(self._core.options["mix_with"])
 
     @property
