@@ -25,6 +25,28 @@ _DEAD = (RayActorError,) + tuple(
 )
 
 
+class ServerHandle:
+    """What a :class:`~replaycore.server.Writer` and a :class:`~replaycore.server.Sampler` are
+    built on: :class:`~replaycore.server.ReplayServer` derives from it, so that the clients check
+    their server without importing the module that builds them. The members they read:"""
+
+    @property
+    def actor(self) -> Any:
+        raise NotImplementedError
+
+    @property
+    def spec(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    @property
+    def rate_limiter(self) -> Any:
+        raise NotImplementedError
+
+    @property
+    def restartable(self) -> bool:
+        raise NotImplementedError
+
+
 def is_dead(error: BaseException) -> bool:
     """Whether ``error`` says the actor (not the call) failed."""
     return isinstance(error, _DEAD)

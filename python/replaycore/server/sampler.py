@@ -73,14 +73,12 @@ class Sampler:
         timeout: float | None = 300.0,
         reconnect_timeout: float | None = 60.0,
     ) -> None:
-        from replaycore.server.server import ReplayServer, _optional_positive_real
-
-        if not isinstance(server, ReplayServer):
+        if not isinstance(server, connection.ServerHandle):
             raise TypeError(f"server: expected a replaycore.server.ReplayServer, got {type(server).__name__}")
         self._batch_size = check.positive_int("batch_size", batch_size)
         self._prefetch = check.integer("prefetch", prefetch, minimum=0)
-        self._timeout = _optional_positive_real("timeout", timeout)
-        self._reconnect_timeout = _optional_positive_real("reconnect_timeout", reconnect_timeout)
+        self._timeout = check.optional_positive_real("timeout", timeout)
+        self._reconnect_timeout = check.optional_positive_real("reconnect_timeout", reconnect_timeout)
         limiter = server.rate_limiter
         if math.isfinite(limiter.window) and self._batch_size > limiter.window / 2:
             raise ValueError(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from typing import Any
 
@@ -14,22 +13,15 @@ from replaycore.buffers.registry import BUFFERS
 from replaycore.server import connection
 from replaycore.server.actor import CONTROL_SLOTS, INSERT_SLOTS, SAMPLE_SLOTS, ServerActor
 from replaycore.server.rate_limiter import MinSize, RateLimiter
+from replaycore.server.sampler import Sampler
+from replaycore.server.writer import Writer
 
 import ray
 
 _VALIDATION_CAPACITY = 256  # the local copy that checks the arguments holds at most this many transitions
 
 
-def _optional_positive_real(name: str, value: Any) -> float | None:
-    if value is None:
-        return None
-    number = check.real(name, value)
-    if not (number > 0 and math.isfinite(number)):
-        raise ValueError(f"{name}: expected a finite real number > 0 or None, got {value!r}")
-    return number
-
-
-class ReplayServer:
+class ReplayServer(connection.ServerHandle):
     """One replaycore buffer in a Ray actor, with a rate limiter and scheduled checkpoints.
 
     ``ReplayServer("usr", capacity=100_000, obs_shape=(10, 10, 4), seed=0)`` takes
@@ -125,7 +117,7 @@ class ReplayServer:
             )
         if checkpoint_every is not None:
             checkpoint_every = check.positive_int("checkpoint_every", checkpoint_every)
-        checkpoint_interval = _optional_positive_real("checkpoint_interval", checkpoint_interval)
+        checkpoint_interval = check.optional_positive_real("checkpoint_interval", checkpoint_interval)
         if checkpoint_dir is not None and checkpoint_every is None and checkpoint_interval is None:
             checkpoint_interval = 60.0
         if max_restarts is None:
@@ -205,14 +197,10 @@ class ReplayServer:
     # -- clients --------------------------------------------------------------------------
     def writer(self, **kwargs: Any):
         """A :class:`Writer` on this server (``num_envs``, ``chunk_size``, ...)."""
-        from replaycore.server.writer import Writer
-
         return Writer(self, **kwargs)
 
     def sampler(self, batch_size: int, **kwargs: Any):
         """A :class:`Sampler` of ``batch_size`` (``prefetch``, ``device``, ...)."""
-        from replaycore.server.sampler import Sampler
-
         return Sampler(self, batch_size, **kwargs)
 
     # -- calls ----------------------------------------------------------------------------
@@ -229,7 +217,7 @@ class ReplayServer:
         """One batch (a :class:`replaycore.Batch`), once the rate limiter allows it; waits at
         most ``timeout`` seconds (None: for ever), then raises RateLimiterTimeout."""
         batch_size = check.positive_int("batch_size", batch_size)
-        timeout = _optional_positive_real("timeout", timeout)
+        timeout = check.optional_positive_real("timeout", timeout)
         return self._call("sample", batch_size, timeout)[1]
 
     def update_priorities(self, index: Any, td_error: Any) -> int:

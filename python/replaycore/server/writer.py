@@ -191,16 +191,14 @@ class Writer:
         timeout: float | None = None,
         reconnect_timeout: float | None = 60.0,
     ) -> None:
-        from replaycore.server.server import ReplayServer, _optional_positive_real
-
-        if not isinstance(server, ReplayServer):
+        if not isinstance(server, connection.ServerHandle):
             raise TypeError(f"server: expected a replaycore.server.ReplayServer, got {type(server).__name__}")
         self._num_envs = check.positive_int("num_envs", num_envs)
         self._chunk_size = check.positive_int("chunk_size", chunk_size)
         self._max_in_flight = check.positive_int("max_in_flight", max_in_flight)
         self._chunks_per_call = check.positive_int("chunks_per_call", chunks_per_call)
-        self._timeout = _optional_positive_real("timeout", timeout)
-        self._reconnect_timeout = _optional_positive_real("reconnect_timeout", reconnect_timeout)
+        self._timeout = check.optional_positive_real("timeout", timeout)
+        self._reconnect_timeout = check.optional_positive_real("reconnect_timeout", reconnect_timeout)
         limiter = server.rate_limiter
         if math.isfinite(limiter.window) and self._chunk_size * limiter.samples_per_insert > limiter.window / 2:
             raise ValueError(
