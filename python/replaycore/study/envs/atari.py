@@ -24,6 +24,7 @@ import gymnasium as gym
 
 from replaycore._extras import require
 from replaycore._validation import positive_int
+from replaycore.study.envs.seeding import SeedFirstReset
 
 # Machado et al. (2018), "Revisiting the Arcade Learning Environment", and the v5 default.
 DEFAULT_STICKY_ACTIONS = 0.25
@@ -64,6 +65,4 @@ def make_atari_env(
     )
     if frame_stack > 1:
         env = gym.wrappers.FrameStackObservation(env, frame_stack, padding_type="reset")
-    from replaycore.study.envs.registry import _SeedFirstReset  # here: the registry imports this module lazily
-
-    return _SeedFirstReset(env, seed)
+    return SeedFirstReset(env, seed)

@@ -5,29 +5,10 @@ from __future__ import annotations
 import gymnasium as gym
 
 from replaycore.study.env_names import ATARI_PREFIX, ENV_IDS, ENV_NAMES, UMAZE_ID, resolve_env_id
+from replaycore.study.envs.seeding import SeedFirstReset
 from replaycore.study.observation_modes import check_observation
 
 __all__ = ["ENV_IDS", "ENV_NAMES", "make_env", "resolve_env_id"]
-
-
-class _SeedFirstReset(gym.Wrapper):
-    """Seeds the first ``reset()`` (and the action space) when it is called without a seed.
-
-    Later resets continue the same RNG stream, so a seeded env gives a reproducible
-    sequence of episodes (MiniGrid: a reproducible sequence of random layouts).
-    """
-
-    def __init__(self, env: gym.Env, seed: int | None, *, seed_reset: bool = True) -> None:
-        super().__init__(env)
-        self._pending_seed = seed if seed_reset else None
-        if seed is not None:
-            self.action_space.seed(seed)
-
-    def reset(self, *, seed=None, options=None):
-        if seed is None and self._pending_seed is not None:
-            seed = self._pending_seed
-        self._pending_seed = None
-        return self.env.reset(seed=seed, options=options)
 
 
 def make_env(
@@ -94,4 +75,4 @@ def make_env(
     else:
         env = gym.make(env_id)
     # A fixed layout is already seeded by ReseedWrapper, which ignores (and warns about) reset seeds.
-    return _SeedFirstReset(env, seed, seed_reset=not fixed_layout)
+    return SeedFirstReset(env, seed, seed_reset=not fixed_layout)
