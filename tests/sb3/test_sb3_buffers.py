@@ -287,3 +287,17 @@ def test_sb3s_n_steps_is_accepted_as_n_step():
     assert (buffer.replaycore_buffer.n_step, buffer.replaycore_buffer.gamma) == (3, 0.9)
     with pytest.raises(TypeError, match="n_steps: the same option as n_step; give one of them"):
         UniformReplayBuffer(10, OBS_SPACE, ACTION_SPACE, n_steps=3, n_step=3)
+
+
+def test_the_dqn_example_asks_the_buffer_not_the_class_whether_it_is_prioritized():
+    # On the class, `prioritized` is a property object, always truthy; on a buffer it says
+    # whether that buffer keeps priorities (TER mixed with UER keeps none).
+    from paths import ROOT
+    from replaycore.sb3 import SB3_BUFFERS
+
+    for row in rc.SAMPLERS:  # with their defaults, the buffers that take PER's options keep priorities
+        assert SB3_BUFFERS[row.name](16, OBS_SPACE, ACTION_SPACE, seed=0).prioritized is row.prioritized
+    assert not SB3_BUFFERS["ter"](16, OBS_SPACE, ACTION_SPACE, mix_with="uer").prioritized
+    source = (ROOT / "examples" / "sb3_dqn.py").read_text()
+    assert "AnnealBeta(args.steps) if model.replay_buffer.prioritized else None" in source
+    assert "buffer_class.prioritized" not in source

@@ -313,6 +313,26 @@ def test_bad_server_writer_and_sampler_arguments_name_themselves():
         server.sampler(4, prefetch=-1)
 
 
+def test_the_server_has_the_priority_capability_of_a_buffer():
+    per = rs.ReplayServer("per", capacity=16, obs_shape=OBS_SHAPE, num_cpus=0)
+    assert isinstance(per.priorities, rs.ServerPriorities) and per.priorities.beta == pytest.approx(0.4)
+    rc.BetaSchedule(0.4, 1.0, 10).apply(per, 5)  # as with a buffer
+    assert per.priorities.beta == pytest.approx(0.7)
+    with pytest.warns(DeprecationWarning, match="server.priorities.beta"):
+        per.set_beta(0.9)
+    assert per.priorities.beta == pytest.approx(0.9)
+    with pytest.warns(DeprecationWarning, match="server.priorities is not None"):
+        assert per.has_priorities
+    for name, options in (("uer", {}), ("ter", {"mix_with": "uer"})):
+        server = rs.ReplayServer(name, capacity=16, obs_shape=OBS_SHAPE, num_cpus=0, **options)
+        assert server.priorities is None
+        rc.BetaSchedule(0.4, 1.0, 10).apply(server, 5)  # leaves it alone
+        with pytest.warns(DeprecationWarning):
+            assert not server.has_priorities
+        server.close()
+    per.close()
+
+
 def test_n_step_windows_never_join_two_writers_episodes():
     n, gamma, length = 3, 0.5, 5
     server = rs.ReplayServer("uer", capacity=10_000, obs_shape=OBS_SHAPE, seed=2, n_step=n, gamma=gamma, num_cpus=0)

@@ -11,6 +11,7 @@ tests/buffers/test_registry.py checks the exports, the README's table and the re
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -131,6 +132,12 @@ def make_buffer(name: str, **kwargs: Any) -> ReplayBuffer:
 
 
 def keeps_priorities(name: str) -> bool:
-    """Whether the buffer called ``name`` takes PER's options (``alpha``, ``beta``, ``eps``,
-    ``weight_normalization``): PER, PSR, and TER for its mixed part."""
+    """Deprecated: it goes by class, so it says True for TER mixed with UER. Ask the buffer
+    (``buffer.priorities is not None``) or its options (``"alpha" in cls.option_names()``)."""
+    warnings.warn(
+        "keeps_priorities(name) is deprecated; ask the buffer (buffer.priorities is not None) "
+        "or its class's options (cls.option_names())",
+        DeprecationWarning,
+        stacklevel=2,
+    )
     return sampler_row(name).prioritized

@@ -19,7 +19,7 @@ except ImportError:
 from replaycore.server.errors import RateLimiterTimeout, ServerClosed, ServerUnavailable
 from replaycore.server.rate_limiter import MinSize, RateLimiter, SampleToInsertRatio
 from replaycore.server.sampler import Sampler
-from replaycore.server.server import ReplayServer
+from replaycore.server.server import ReplayServer, ServerPriorities
 from replaycore.server.writer import Writer
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "RateLimiterTimeout",
     "ReplayServer",
     "SampleToInsertRatio",
+    "ServerPriorities",
     "Sampler",
     "ServerClosed",
     "ServerUnavailable",

@@ -252,7 +252,7 @@ class ServerActor:
             "storage": {k: self._kwargs[k] for k in STORAGE_ARGUMENTS if k in self._kwargs},
             "n_step": self._buffer.n_step,
             "capacity": self._buffer.capacity,
-            "has_priorities": self._buffer.has_priorities,
+            "has_priorities": self._buffer.priorities is not None,
             "limiter": self._limiter,
             "restartable": self._restartable,
             "checkpointing": self._checkpoint_dir is not None,
@@ -348,7 +348,7 @@ class ServerActor:
             chunk["obs"], chunk["action"], chunk["reward"], chunk["next_obs"], chunk["terminated"], chunk["truncated"]
         )
         priority = chunk.get("priority")
-        if priority is not None and self._buffer.has_priorities:
+        if priority is not None and self._buffer.priorities is not None:
             # The actor's initial priorities, set in the same event-loop step as the rows, so no
             # sample sees the rows with the default priority. Rows already evicted (a chunk
             # larger than the capacity) and rows given none (NaN) are skipped.
@@ -428,11 +428,17 @@ class ServerActor:
         self._buffer.update_priorities(index, td_error)  # the buffer's own checks and errors
         return int(index.size)
 
+    @_served("control")
+    async def beta(self) -> float:
+        """The importance-weight exponent of a prioritized buffer."""
+        priorities = self._buffer.priorities
+        return priorities.beta if priorities is not None else float("nan")
+
     @_served("sample")
     async def set_beta(self, beta: float) -> None:
         """The importance-weight exponent of a prioritized buffer (a no-op for the others)."""
-        if self._buffer.has_priorities:
-            self._buffer.beta = beta  # type: ignore[attr-defined]
+        if self._buffer.priorities is not None:
+            self._buffer.priorities.beta = beta
 
     # -- reading --------------------------------------------------------------------------
     @_served("control")

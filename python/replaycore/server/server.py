@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from typing import Any
 
 import numpy as np
@@ -225,8 +226,16 @@ class ReplayServer(connection.ServerHandle):
         return self._call("update_priorities", None, np.asarray(index), np.asarray(td_error))
 
     def set_beta(self, beta: float) -> None:
-        """Sets a prioritized buffer's importance-weight exponent (no-op for the others)."""
-        self._call("set_beta", check.real("beta", beta))
+        """Deprecated: assign ``server.priorities.beta`` (or ``BetaSchedule.apply(server, step)``)."""
+        warnings.warn(
+            "ReplayServer.set_beta is deprecated; assign server.priorities.beta, as with a buffer",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        if self.priorities is not None:
+            self.priorities.beta = beta
+        else:
+            check.real("beta", beta)
 
     def replay_counts(self, kind: str = "transition") -> np.ndarray:
         return self._call("replay_counts", kind)
@@ -310,8 +319,20 @@ class ReplayServer(connection.ServerHandle):
         return bool(self._spec["restartable"])
 
     @property
+    def priorities(self) -> ServerPriorities | None:
+        """The priority capability, as a buffer's ``priorities``: a :class:`ServerPriorities`
+        when the server's buffer keeps priorities (PER, PSR, TER mixed with PER), else None."""
+        return ServerPriorities(self) if self._spec["has_priorities"] else None
+
+    @property
     def has_priorities(self) -> bool:
-        return bool(self._spec["has_priorities"])
+        """Deprecated: ``server.priorities is not None``."""
+        warnings.warn(
+            "ReplayServer.has_priorities is deprecated; use server.priorities is not None, as with a buffer",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.priorities is not None
 
     @property
     def n_step(self) -> int:
@@ -319,3 +340,25 @@ class ReplayServer(connection.ServerHandle):
 
     def __repr__(self) -> str:
         return f"ReplayServer({self._spec['buffer_name']!r}, capacity={self._spec['capacity']})"
+
+
+class ServerPriorities:
+    """A server's priority capability (``server.priorities``), as a buffer's
+    :class:`replaycore.Priorities`: ``beta`` reads and sets the importance-weight exponent of
+    the server's buffer (assign it to anneal it; ``BetaSchedule.apply(server, step)`` does), and
+    ``update`` is the server's ``update_priorities``."""
+
+    def __init__(self, server: ReplayServer) -> None:
+        self._server = server
+
+    @property
+    def beta(self) -> float:
+        return float(self._server._call("beta"))
+
+    @beta.setter
+    def beta(self, value: float) -> None:
+        self._server._call("set_beta", check.real("beta", value))
+
+    def update(self, index: Any, td_error: Any) -> int:
+        """The server's ``update_priorities``: the rows still live; returns how many."""
+        return self._server.update_priorities(index, td_error)

@@ -243,8 +243,8 @@ def train_actor_learner(
     cluster)."""
     import torch
 
-    from replaycore.buffers.registry import BUFFERS, keeps_priorities
-    from replaycore.study.dqn.config import TrainConfig
+    from replaycore.buffers.registry import BUFFERS
+    from replaycore.study.dqn.config import TrainConfig, takes_priority_options
     from replaycore.study.dqn.environment import env_factory, storage_dtype
     from replaycore.study.dqn.evaluation import evaluate
     from replaycore.study.dqn.schedule import LinearSchedule
@@ -274,7 +274,7 @@ def train_actor_learner(
     probe.close()
 
     options = dict(config.buffer_options.get(buffer, {}))
-    if keeps_priorities(buffer):
+    if takes_priority_options(buffer):
         options.setdefault("weight_normalization", config.weight_normalization)
     spi = config.batch_size / config.train_every
     min_size = max(config.learning_starts, config.batch_size)
@@ -377,8 +377,8 @@ def train_actor_learner(
             if updates % 50 == 0:
                 settle(timeout=0)
                 inserts = server.stats()["inserts"]
-                if server.has_priorities:
-                    server.set_beta(beta(inserts))
+                if server.priorities is not None:
+                    server.priorities.beta = beta(inserts)
                 while inserts >= next_eval:
                     last_eval = run_evaluation(next_eval)
                     next_eval += config.eval_every

@@ -13,6 +13,7 @@ from typing import Any
 
 from replaycore import _validation as check
 from replaycore.buffers.options import DEFAULTS, OPTIONS
+from replaycore.buffers.registry import BUFFERS, make_buffer
 from replaycore.study.observation_modes import check_observation
 
 OPTIMIZERS = ("adam", "rmsprop")
@@ -27,10 +28,21 @@ WEIGHT_NORMALIZATIONS = OPTIONS["weight_normalization"].choices
 # reward_scale), so that priority_error_max and the buffer's eps are in reward units, as in the
 # TER code, which scales no rewards.
 PRIORITY_ERROR_UNITS = ("scaled", "env")
-# The fields only a buffer that keeps priorities reads (replaycore.buffers.registry.keeps_priorities):
+# The fields only a buffer that keeps priorities reads (keeps_priorities_with, below):
 # its importance exponent's schedule, what its priorities are computed from and how its weights
 # are normalised. A run of another buffer ignores them, whatever they are.
 PRIORITY_FIELDS = ("beta_start", "beta_end", "priority_error_max", "priority_error_units", "weight_normalization")
+
+
+def keeps_priorities_with(buffer: str, options: Any) -> bool:
+    """Whether the buffer ``buffer`` built with ``options`` keeps priorities: asks such a buffer
+    (PER, PSR and TER with their defaults do; TER mixed with UER does not)."""
+    return make_buffer(buffer, capacity=64, obs_shape=(1,), **dict(options)).priorities is not None
+
+
+def takes_priority_options(buffer: str) -> bool:
+    """Whether the buffer ``buffer`` takes PER's options (``weight_normalization``, ...): asks its options."""
+    return "weight_normalization" in BUFFERS[buffer].option_names()
 
 
 @dataclass(frozen=True)

@@ -23,12 +23,11 @@ import numpy as np
 import torch
 
 from replaycore import make_buffer
-from replaycore.buffers.registry import keeps_priorities
 from replaycore.batch import Batch
 from replaycore.buffers.base import ReplayBuffer
 from replaycore.study.dqn import checkpoint
 from replaycore.study.dqn.agent import DQNAgent, UpdateResult
-from replaycore.study.dqn.config import TrainConfig
+from replaycore.study.dqn.config import TrainConfig, takes_priority_options
 from replaycore.study.dqn.environment import EnvFactory, env_factory, input_offset, input_scale, storage_dtype
 from replaycore.study.dqn.evaluation import evaluate
 from replaycore.study.dqn.metrics import CsvLog
@@ -254,7 +253,7 @@ class _TrainingLoop:
 
     def _new_buffer(self, seed: int) -> ReplayBuffer:
         options = dict(self.config.buffer_options.get(self.buffer_name, {}))
-        if keeps_priorities(self.buffer_name):
+        if takes_priority_options(self.buffer_name):
             options.setdefault("weight_normalization", self.config.weight_normalization)
         return make_buffer(
             self.buffer_name,

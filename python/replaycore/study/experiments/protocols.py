@@ -10,8 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-from replaycore.buffers.registry import keeps_priorities
-from replaycore.study.dqn.config import TrainConfig
+from replaycore.study.dqn.config import TrainConfig, keeps_priorities_with
 from replaycore.study.dqn.environment import env_family
 
 # TER as in the TER code's PER-mixed script (er_mixin_0.5_rs.gin + maxp_1_rs.gin): half of each
@@ -56,7 +55,7 @@ PRIORITY_SETTINGS_NAMES = {"ter-code": "TER code", "schaul": "Schaul et al."}
 def priority_settings_of(buffer: str, config: TrainConfig) -> str | None:
     """The ``PRIORITY_SETTINGS`` row ``config`` runs ``buffer``'s priorities with; None for a
     buffer without priorities or settings that match no row."""
-    if not keeps_priorities(buffer):
+    if not keeps_priorities_with(buffer, config.buffer_options.get(buffer, {})):
         return None
     for name in PRIORITY_SETTINGS:
         if with_priority_settings(config, buffer, name) == config:
@@ -67,7 +66,7 @@ def priority_settings_of(buffer: str, config: TrainConfig) -> str | None:
 def with_priority_settings(config: TrainConfig, buffer: str, settings: str) -> TrainConfig:
     """``config`` with the ``PRIORITY_SETTINGS`` row ``settings`` for ``buffer``; a buffer
     without priorities gets ``config`` unchanged."""
-    if not keeps_priorities(buffer):
+    if not keeps_priorities_with(buffer, config.buffer_options.get(buffer, {})):
         return config
     row = dict(PRIORITY_SETTINGS[settings])
     buffer_options = {**config.buffer_options}

@@ -10,7 +10,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from replaycore.buffers.registry import BUFFERS, keeps_priorities
+from replaycore.buffers.registry import BUFFERS
+from replaycore.study.dqn.config import keeps_priorities_with
 from replaycore.study.dqn.config import PRIORITY_FIELDS, complete_run_info
 
 
@@ -64,7 +65,8 @@ def run_settings(info: dict[str, Any]) -> dict[str, Any]:
     neither tells the run from another nor names it in a label."""
     settings = flatten({k: v for k, v in info.items() if k not in ("env", "buffer", "seed")})
     buffer = info.get("buffer")
-    if isinstance(buffer, str) and buffer in BUFFERS and not keeps_priorities(buffer):
+    options = info.get("config", {}).get("buffer_options", {}).get(buffer, {}) if isinstance(buffer, str) else {}
+    if isinstance(buffer, str) and buffer in BUFFERS and not keeps_priorities_with(buffer, options):
         for name in PRIORITY_FIELDS:
             settings.pop(f"config.{name}", None)
     return settings
