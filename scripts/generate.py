@@ -22,7 +22,7 @@ from typing import Callable
 from replaycore._extension import _core
 from replaycore.buffers.options import OPTIONS
 from replaycore.buffers.prioritized import PrioritizedReplay
-from replaycore.buffers.registry import SAMPLERS, Sampler
+from replaycore.buffers.registry import SAMPLERS, SamplerRow
 
 ROOT = Path(__file__).resolve().parents[1]
 MARK = re.compile(r"^(?P<indent>\s*)(?:#|<!--) BEGIN GENERATED: (?P<region>[\w-]+)")
@@ -40,11 +40,11 @@ def _shown(name: str) -> str:
     return f'"{value}"' if isinstance(value, str) else repr(value).replace("e-0", "e-")
 
 
-def _own_options(row: Sampler) -> tuple[str, ...]:
+def _own_options(row: SamplerRow) -> tuple[str, ...]:
     return tuple(name for name in row.cls.option_names() if name not in EVERY)
 
 
-def _option_list(row: Sampler, defaults: bool) -> str:
+def _option_list(row: SamplerRow, defaults: bool) -> str:
     """The options a row reads beyond every buffer's: PER's named once as "PER's"."""
     own = _own_options(row)
     shown = [f"`{name}={_shown(name)}`" if defaults else f"`{name}`" for name in own]
@@ -53,16 +53,16 @@ def _option_list(row: Sampler, defaults: bool) -> str:
     return ", ".join(shown)
 
 
-def _keyed(row: Sampler) -> bool:
+def _keyed(row: SamplerRow) -> bool:
     """Whether the sampler draws by state key, so takes an ``encoder``."""
     return row.cls.draws_by_state()
 
 
-def _sb3_name(row: Sampler) -> str:
+def _sb3_name(row: SamplerRow) -> str:
     return f"{row.cls.__name__}Buffer"
 
 
-def _sorted_modules() -> list[Sampler]:
+def _sorted_modules() -> list[SamplerRow]:
     return sorted(SAMPLERS, key=lambda row: row.cls.__module__)
 
 

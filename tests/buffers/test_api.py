@@ -201,3 +201,20 @@ def test_batch_fields_have_documented_types_and_shapes():
     assert batch.reward.dtype == np.float32 and batch.terminated.dtype == np.bool_
     assert batch.weight.dtype == np.float32 and batch.index.dtype == np.int64
     assert len(buffer) == 5 and buffer.capacity == 16
+
+
+def test_make_buffer_names_its_buffer_buffer_and_name_still_works_with_a_warning():
+    assert isinstance(rc.make_buffer(buffer="per", capacity=4, obs_shape=(2,)), rc.PrioritizedReplay)
+    with pytest.warns(DeprecationWarning, match="make_buffer\\(name=...\\) is deprecated"):
+        assert isinstance(rc.make_buffer(name="usr", capacity=4, obs_shape=(2,)), rc.UniformStateReplay)
+    with pytest.raises(TypeError, match="give the buffer once"):
+        rc.make_buffer("uer", name="per", capacity=4, obs_shape=(2,))
+
+
+def test_the_old_names_of_the_registry_row_and_the_server_stream_still_import_with_a_warning():
+    from replaycore.buffers import registry
+
+    with pytest.warns(DeprecationWarning, match="the row is SamplerRow"):
+        assert registry.Sampler is registry.SamplerRow
+    with pytest.warns(DeprecationWarning, match="keeps_priorities\\(name\\) is deprecated"):
+        assert registry.keeps_priorities("ter")  # by class, whatever mix_with

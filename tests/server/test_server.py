@@ -331,6 +331,8 @@ def test_the_server_has_the_priority_capability_of_a_buffer():
             assert not server.has_priorities
         server.close()
     per.close()
+    with pytest.warns(DeprecationWarning, match="it is replaycore.server.SampleStream"):
+        assert rs.Sampler is rs.SampleStream
 
 
 def test_n_step_windows_never_join_two_writers_episodes():

@@ -1,6 +1,6 @@
 """The table of samplers: one row per sampler, which every layer reads.
 
-``SAMPLERS`` holds one :class:`Sampler` row per sampler, in the order tables and figures show
+``SAMPLERS`` holds one :class:`SamplerRow` per sampler, in the order tables and figures show
 them: its short name (``make_buffer``'s, the command line's, the results folders'), its class,
 its core sampler (``replaycore._core.SAMPLERS``, from the C++ table ``kSamplers`` in
 cpp/replaycore/samplers.cpp) and a one-line summary. ``BUFFERS`` maps short names to classes.
@@ -19,7 +19,7 @@ __all__ = [
     "BUFFERS",
     "NAMES",
     "SAMPLERS",
-    "Sampler",
+    "SamplerRow",
     "check_options",
     "core_sampler",
     "keeps_priorities",
@@ -41,7 +41,7 @@ from replaycore.buffers.uniform_state_action import UniformStateActionReplay
 
 
 @dataclass(frozen=True)
-class Sampler:
+class SamplerRow:
     """One sampler: its buffer class and what users read about it. ``name`` (the short name,
     ``uer``), ``core`` (the core sampler, ``uniform``), ``label`` (``UER``, as figures print it)
     and ``prioritized`` (whether it takes PER's options: PER, PSR, and TER for its mixed part)
@@ -66,33 +66,33 @@ class Sampler:
             object.__setattr__(self, key, value)  # a frozen row's fields, set once
 
 
-SAMPLERS: tuple[Sampler, ...] = (
-    Sampler(
+SAMPLERS: tuple[SamplerRow, ...] = (
+    SamplerRow(
         UniformReplay,
         "uniform over transitions",
         "every live transition equally (Lin 1992; Mnih et al. 2015)",
     ),
-    Sampler(
+    SamplerRow(
         PrioritizedReplay,
         "transitions by TD error (Schaul et al., 2016)",
         r"transition *i* with probability ∝ (\|δᵢ\| + ε)^α, with importance weights (Schaul et al. 2016)",
     ),
-    Sampler(
+    SamplerRow(
         TopologicalReplay,
         "backward sweeps from terminal states, mixed with PER (Hong et al., 2021)",
         "backwards from terminal states along a reverse graph of states, mixed with PER (Hong et al. 2021)",
     ),
-    Sampler(
+    SamplerRow(
         UniformStateReplay,
         "uniform over states, then over a state's transitions",
         "every live **state** equally, then one of its transitions (thesis Def. 4.4)",
     ),
-    Sampler(
+    SamplerRow(
         UniformStateActionReplay,
         "uniform over (state, action) pairs, then over their transitions",
         "every live **(state, action)** pair equally (thesis §5.2)",
     ),
-    Sampler(
+    SamplerRow(
         PrioritizedStateReplay,
         "states by their transitions' mean TD error, then uniform",
         r"a live **state** with probability ∝ (its mean \|δ\| + ε)^α, then one of its transitions, with importance"
@@ -104,14 +104,14 @@ BUFFERS: dict[str, type[ReplayBuffer]] = {row.name: row.cls for row in SAMPLERS}
 NAMES: tuple[str, ...] = tuple(BUFFERS)  # the short names, in the table's order
 
 
-def sampler_row(name: str) -> Sampler:
-    """The row of the short name ``name``; ValueError naming the known ones otherwise."""
-    if not isinstance(name, str):
-        raise TypeError(f"name: expected a string, got {type(name).__name__}")
+def sampler_row(buffer: str) -> SamplerRow:
+    """The row of the short name ``buffer``; ValueError naming the known ones otherwise."""
+    if not isinstance(buffer, str):
+        raise TypeError(f"buffer: expected a string, got {type(buffer).__name__}")
     for row in SAMPLERS:
-        if row.name == name.lower():
+        if row.name == buffer.lower():
             return row
-    raise ValueError(f"unknown buffer {name!r}; expected one of {', '.join(NAMES)}")
+    raise ValueError(f"unknown buffer {buffer!r}; expected one of {', '.join(NAMES)}")
 
 
 def check_options(cls: type[ReplayBuffer], names: Any) -> None:
@@ -120,18 +120,31 @@ def check_options(cls: type[ReplayBuffer], names: Any) -> None:
         refuse_option(cls, name)
 
 
-def make_buffer(name: str, **kwargs: Any) -> ReplayBuffer:
-    """Builds the buffer called ``name`` (a short name of ``SAMPLERS``: ``uer``, ``per``, ...).
+def make_buffer(buffer: str | None = None, **kwargs: Any) -> ReplayBuffer:
+    """Builds the buffer ``buffer`` (a short name of ``SAMPLERS``: ``uer``, ``per``, ...), the
+    argument that names a sampler everywhere (``ReplayServer(buffer)``, ``--buffer``).
 
     Keyword arguments go to the buffer's constructor; an option the buffer does not take
-    raises TypeError naming the buffers that take it.
+    raises TypeError naming the buffers that take it. ``name=`` still names the buffer, with a
+    DeprecationWarning.
     """
-    cls = sampler_row(name).cls
+    if "name" in kwargs:
+        if buffer is not None:
+            raise TypeError("make_buffer: give the buffer once, as buffer (name is its deprecated spelling)")
+        warnings.warn(
+            "make_buffer(name=...) is deprecated; the buffer is make_buffer's first argument, buffer",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        buffer = kwargs.pop("name")
+    if buffer is None:
+        raise TypeError("make_buffer: missing the buffer, a short name such as 'uer'")
+    cls = sampler_row(buffer).cls
     check_options(cls, kwargs)
     return cls(**kwargs)
 
 
-def keeps_priorities(name: str) -> bool:
+def keeps_priorities(buffer: str) -> bool:
     """Deprecated: it goes by class, so it says True for TER mixed with UER. Ask the buffer
     (``buffer.priorities is not None``) or its options (``"alpha" in cls.option_names()``)."""
     warnings.warn(
@@ -140,4 +153,15 @@ def keeps_priorities(name: str) -> bool:
         DeprecationWarning,
         stacklevel=2,
     )
-    return sampler_row(name).prioritized
+    return sampler_row(buffer).prioritized
+
+
+def __getattr__(name: str) -> Any:
+    if name == "Sampler":  # the row's name until this release, which the C++ strategy shares
+        warnings.warn(
+            "replaycore.buffers.registry.Sampler is deprecated; the row is SamplerRow",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return SamplerRow
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

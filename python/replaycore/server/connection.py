@@ -26,7 +26,7 @@ _DEAD = (RayActorError,) + tuple(
 
 
 class ServerHandle:
-    """What a :class:`~replaycore.server.Writer` and a :class:`~replaycore.server.Sampler` are
+    """What a :class:`~replaycore.server.Writer` and a :class:`~replaycore.server.SampleStream` are
     built on: :class:`~replaycore.server.ReplayServer` derives from it, so that the clients check
     their server without importing the module that builds them. The members they read:"""
 

@@ -1,4 +1,4 @@
-"""``Sampler``: the learner's side, with ``prefetch`` sample requests kept in flight.
+"""``SampleStream``: the learner's side, with ``prefetch`` sample requests kept in flight.
 
 ``sample()`` returns the oldest request's batch and sends a new request before waiting, so
 while the learner trains on one batch the server already draws the next ``prefetch``. A
@@ -28,6 +28,7 @@ from __future__ import annotations
 import collections
 import math
 import uuid
+import warnings
 from typing import Any
 
 import numpy as np
@@ -44,7 +45,7 @@ def _to_numpy(values: Any) -> np.ndarray:
     return np.asarray(values)
 
 
-class Sampler:
+class SampleStream:
     """Samples batches of ``batch_size`` from a :class:`ReplayServer` (module docstring).
 
     Parameters
@@ -190,7 +191,7 @@ class Sampler:
         finally:
             self._updates.clear()
 
-    def __enter__(self) -> Sampler:
+    def __enter__(self) -> SampleStream:
         return self
 
     def __exit__(self, kind, value, traceback) -> None:
@@ -203,3 +204,14 @@ class Sampler:
     @property
     def batch_size(self) -> int:
         return self._batch_size
+
+
+def __getattr__(name: str) -> Any:
+    if name == "Sampler":  # its name until this release, which C++'s and the table's rows share
+        warnings.warn(
+            "replaycore.server.Sampler is deprecated; it is replaycore.server.SampleStream",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return SampleStream
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

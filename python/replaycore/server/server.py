@@ -14,7 +14,7 @@ from replaycore.buffers.registry import BUFFERS
 from replaycore.server import connection
 from replaycore.server.actor import CONTROL_SLOTS, INSERT_SLOTS, SAMPLE_SLOTS, ServerActor
 from replaycore.server.rate_limiter import MinSize, RateLimiter
-from replaycore.server.sampler import Sampler
+from replaycore.server.sampler import SampleStream
 from replaycore.server.writer import Writer
 
 import ray
@@ -29,7 +29,7 @@ class ReplayServer(connection.ServerHandle):
     :func:`replaycore.make_buffer`'s arguments (any sampler and option) and starts the actor
     (``ray.init`` first to join a cluster; otherwise Ray starts a local one). The handle is
     picklable: pass it to actor processes, which build a :class:`Writer` on it. The learner
-    builds a :class:`Sampler`, or calls :meth:`sample` directly.
+    builds a :class:`SampleStream`, or calls :meth:`sample` directly.
 
     Parameters
     ----------
@@ -201,8 +201,8 @@ class ReplayServer(connection.ServerHandle):
         return Writer(self, **kwargs)
 
     def sampler(self, batch_size: int, **kwargs: Any):
-        """A :class:`Sampler` of ``batch_size`` (``prefetch``, ``device``, ...)."""
-        return Sampler(self, batch_size, **kwargs)
+        """A :class:`SampleStream` of ``batch_size`` (``prefetch``, ``device``, ...)."""
+        return SampleStream(self, batch_size, **kwargs)
 
     # -- calls ----------------------------------------------------------------------------
     def _call(self, method: str, *args: Any, reconnect_timeout: float | None = 60.0) -> Any:
