@@ -128,3 +128,14 @@ def test_the_plots_soak_and_benchmarks_take_every_row():
     soak = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(soak)
     assert soak.NAMES == tuple(rc.BUFFERS)
+
+
+def test_the_core_alone_refuses_an_option_and_the_buffer_says_so_in_its_words():
+    # Python checks the types of the options a sampler reads; the others go to the core, which
+    # refuses them before it reads their value.
+    with pytest.raises(TypeError, match=r"^alpha: uer \(UniformReplay\) takes no option 'alpha'; alpha is an option"):
+        rc.UniformReplay(capacity=4, obs_shape=(2,), alpha="not a number")
+    with pytest.raises(TypeError, match=r"^alpha: expected a real number, got str"):
+        rc.PrioritizedReplay(capacity=4, obs_shape=(2,), alpha="not a number")
+    with pytest.raises(ValueError, match=r"^beta: expected a number in \[0, 1\], got 2"):  # the core's range
+        rc.PrioritizedReplay(capacity=4, obs_shape=(2,), beta=2.0)

@@ -126,15 +126,10 @@ class ReplayBuffer:
         return bool(_core.SAMPLERS[cls.sampler])
 
     def _checked_options(self, options: dict[str, Any]) -> dict[str, Any]:
-        # Types here, ranges in the core. An option this sampler does not read is a TypeError, as
-        # an unexpected keyword is, naming the buffers that take it.
+        # Types here, the options this sampler reads; the others go to the core as given, which
+        # alone refuses them (and checks every range).
         own = self.option_names()
-        checked = {}
-        for name, value in options.items():
-            if name not in own:
-                refuse_option(type(self), name)
-            checked[name] = OPTIONS[name].check(value)
-        return checked
+        return {name: OPTIONS[name].check(value) if name in own else value for name, value in options.items()}
 
     def __init__(
         self,
@@ -209,23 +204,32 @@ class ReplayBuffer:
                 raise ValueError(f"track_states: {self.name} draws by state and needs track_states=True")
         elif encoder is None:
             encoder = RandomProjection(seed=seed)
-        self._core = _core.ReplayCore(
-            sampler=self.sampler,
-            capacity=capacity,
-            obs_shape=list(shape),
-            obs_dtype=dtype,
-            num_envs=num_envs,
-            seed=seed,
-            encoder=encoder,
-            action_shape=list(action_dims),
-            action_dtype=action_type,
-            frame_stack=frame_stack,
-            frame_axis=frame_axis,
-            obs_spec=columns,  # None for array observations
-            state_keys=key_columns,
-            frame_key=frame_key,
-            **options,  # options not given keep the core's defaults
-        )
+        try:
+            self._core = _core.ReplayCore(
+                sampler=self.sampler,
+                capacity=capacity,
+                obs_shape=list(shape),
+                obs_dtype=dtype,
+                num_envs=num_envs,
+                seed=seed,
+                encoder=encoder,
+                action_shape=list(action_dims),
+                action_dtype=action_type,
+                frame_stack=frame_stack,
+                frame_axis=frame_axis,
+                obs_spec=columns,  # None for array observations
+                state_keys=key_columns,
+                frame_key=frame_key,
+                **options,  # options not given keep the core's defaults
+            )
+        except TypeError as error:
+            # The core alone refuses an option its sampler does not read (or that no sampler
+            # has), naming it first; here it is said in the buffers' words, with the buffers
+            # that take it.
+            refused = str(error).split(":", 1)[0]
+            if refused in options and refused not in self.option_names():
+                refuse_option(type(self), refused)
+            raise
 
     # -- adding ---------------------------------------------------------------------------
     def add(

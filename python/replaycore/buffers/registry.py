@@ -139,9 +139,7 @@ def make_buffer(buffer: str | None = None, **kwargs: Any) -> ReplayBuffer:
         buffer = kwargs.pop("name")
     if buffer is None:
         raise TypeError("make_buffer: missing the buffer, a short name such as 'uer'")
-    cls = sampler_row(buffer).cls
-    check_options(cls, kwargs)
-    return cls(**kwargs)
+    return sampler_row(buffer).cls(**kwargs)  # the core refuses an option the buffer does not take
 
 
 def keeps_priorities(buffer: str) -> bool:

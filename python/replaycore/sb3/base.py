@@ -17,7 +17,6 @@ from replaycore import _validation as check
 from replaycore._extension import _core
 from replaycore.buffers.base import ReplayBuffer as CoreReplayBuffer
 from replaycore.buffers.priorities import Priorities
-from replaycore.buffers.registry import check_options
 from replaycore.encoders import StateEncoder
 from replaycore.sb3.infos import truncation_flags
 from replaycore.sb3.samples import WeightedDictReplayBufferSamples, WeightedReplayBufferSamples
@@ -103,7 +102,6 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
             if "n_step" in options:
                 raise TypeError("n_steps: the same option as n_step; give one of them")
             options["n_step"] = options.pop("n_steps")
-        check_options(self.replaycore_class, options)
         # Dict spaces: one replaycore column per key, each stored as its own space would be.
         self.stored_obs_spec: dict[str, tuple[tuple[int, ...], np.dtype]] | None = None
         self.stored_obs_shape: tuple[int, ...]
