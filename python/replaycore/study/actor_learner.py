@@ -63,34 +63,6 @@ def epsilon_ladder(actors: int, base: float = 0.4, exponent: float = 7.0) -> lis
     return [base ** (1 + exponent * i / (actors - 1)) for i in range(actors)]
 
 
-def _build_agent(env: Any, config: Any, device: Any):
-    from replaycore.study.dqn.agent import DQNAgent
-    from replaycore.study.dqn.environment import input_offset, input_scale
-    from replaycore.study.dqn.networks import make_network
-
-    space = env.observation_space
-    scale = config.input_scale if config.input_scale is not None else input_scale(space)
-    network = make_network(
-        config.network,
-        tuple(int(d) for d in space.shape),
-        int(env.action_space.n),
-        input_scale=scale,
-        hidden_size=config.hidden_size,
-        input_offset=input_offset(space, config.center_input),
-    )
-    return DQNAgent(
-        network,
-        int(env.action_space.n),
-        lr=config.lr,
-        gamma=config.gamma,
-        optimizer=config.optimizer,
-        optimizer_options=config.optimizer_options,
-        huber_delta=config.huber_delta,
-        max_grad_norm=config.max_grad_norm,
-        device=device,
-    )
-
-
 class ActorDied(RuntimeWarning):
     """An actor's process died during :func:`train_actor_learner`; the run went on without it."""
 
@@ -136,6 +108,7 @@ class ActorProcess:
     ) -> None:
         import torch
 
+        from replaycore.study.dqn.agent import build_agent
         from replaycore.study.dqn.environment import env_factory, storage_dtype
         from replaycore.study.dqn.trainer import derived_seed
 
@@ -143,7 +116,7 @@ class ActorProcess:
         self.config = config
         self.env = env_factory(env_name, config)(derived_seed(seed, _ENV, _ACTOR, index))
         self.obs_dtype = storage_dtype(self.env.observation_space)
-        self.agent = _build_agent(self.env, config, "cpu")
+        self.agent = build_agent(self.env, config, "cpu")
         self.rng = np.random.default_rng(derived_seed(seed, _ACTIONS, _ACTOR, index))
         self.writer = server.writer(chunk_size=_CHUNK)
         self.store, self.index, self.epsilon = store, index, epsilon
@@ -244,6 +217,7 @@ def train_actor_learner(
     import torch
 
     from replaycore.buffers.registry import BUFFERS
+    from replaycore.study.dqn.agent import build_agent
     from replaycore.study.dqn.config import TrainConfig, takes_priority_options
     from replaycore.study.dqn.environment import env_factory, storage_dtype
     from replaycore.study.dqn.evaluation import evaluate
@@ -270,7 +244,7 @@ def train_actor_learner(
     obs_shape = tuple(int(d) for d in probe.observation_space.shape)
     torch.manual_seed(derived_seed(seed, _TORCH))
     learner_device = resolve_device(device)
-    agent = _build_agent(probe, config, learner_device)
+    agent = build_agent(probe, config, learner_device)
     probe.close()
 
     options = dict(config.buffer_options.get(buffer, {}))

@@ -19,6 +19,8 @@ import torch
 from torch import nn
 
 from replaycore.batch import Batch
+from replaycore.study.dqn.environment import input_offset, input_scale
+from replaycore.study.dqn.networks import make_network
 
 if TYPE_CHECKING:
     from replaycore.torch_output import TorchBatch
@@ -142,3 +144,30 @@ class DQNAgent:
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
         self.optimizer.load_state_dict(state["optimizer"])
+
+
+def build_agent(env: Any, config: Any, device: Any) -> DQNAgent:
+    """The DQN agent a run's ``config`` (a :class:`~replaycore.study.dqn.config.TrainConfig`)
+    describes, for ``env``'s observation and Discrete action spaces, on ``device``: the one
+    construction the trainer, the Ape-X learner and its actors share. Seed torch first."""
+    space = env.observation_space
+    n_actions = int(env.action_space.n)
+    network = make_network(
+        config.network,
+        tuple(int(d) for d in space.shape),
+        n_actions,
+        input_scale=config.input_scale if config.input_scale is not None else input_scale(space),
+        hidden_size=config.hidden_size,
+        input_offset=input_offset(space, config.center_input),
+    )
+    return DQNAgent(
+        network,
+        n_actions,
+        lr=config.lr,
+        gamma=config.gamma,
+        optimizer=config.optimizer,
+        optimizer_options=config.optimizer_options,
+        huber_delta=config.huber_delta,
+        max_grad_norm=config.max_grad_norm,
+        device=device,
+    )

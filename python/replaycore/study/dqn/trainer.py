@@ -26,12 +26,12 @@ from replaycore import make_buffer
 from replaycore.batch import Batch
 from replaycore.buffers.base import ReplayBuffer
 from replaycore.study.dqn import checkpoint
-from replaycore.study.dqn.agent import DQNAgent, UpdateResult
+from replaycore.study.dqn.agent import UpdateResult, build_agent
 from replaycore.study.dqn.config import TrainConfig, takes_priority_options
-from replaycore.study.dqn.environment import EnvFactory, env_factory, input_offset, input_scale, storage_dtype
+from replaycore.study.dqn.environment import EnvFactory, env_factory, storage_dtype
 from replaycore.study.dqn.evaluation import evaluate
 from replaycore.study.dqn.metrics import CsvLog
-from replaycore.study.dqn.networks import choose_network, make_network
+from replaycore.study.dqn.networks import choose_network
 from replaycore.study.dqn.replay_counts import save_replay_counts
 from replaycore.study.dqn.run_directory import EPISODE_COLUMNS, METRIC_COLUMNS, RunDirectory, RunResult
 from replaycore.buffers.priorities import BetaSchedule
@@ -199,29 +199,9 @@ class _TrainingLoop:
         space = self.env.observation_space
         self.obs_shape = tuple(int(d) for d in space.shape)
         self.obs_dtype = storage_dtype(space)
-        n_actions = int(self.env.action_space.n)
         torch.manual_seed(derived_seed(seed, _TORCH))
-        scale = config.input_scale if config.input_scale is not None else input_scale(space)
-        network = make_network(
-            config.network,
-            self.obs_shape,
-            n_actions,
-            input_scale=scale,
-            hidden_size=config.hidden_size,
-            input_offset=input_offset(space, config.center_input),
-        )
+        self.agent = build_agent(self.env, config, device)
         self.network_kind = choose_network(self.obs_shape) if config.network == "auto" else config.network
-        self.agent = DQNAgent(
-            network,
-            n_actions,
-            lr=config.lr,
-            gamma=config.gamma,
-            optimizer=config.optimizer,
-            optimizer_options=config.optimizer_options,
-            huber_delta=config.huber_delta,
-            max_grad_norm=config.max_grad_norm,
-            device=device,
-        )
         self.rng = np.random.default_rng(derived_seed(seed, _ACTIONS))
         self.epsilon = LinearSchedule(config.eps_start, config.eps_end, config.eps_decay_steps)
         self.beta = BetaSchedule(config.beta_start, config.beta_end, config.total_steps)
