@@ -201,7 +201,7 @@ class ReplayCore(metaclass=_Pybind11Type):
 
 # The option table (kOptions in cpp/replaycore/options.cpp), in its order: name -> {"type",
 # "default", "choices", "samplers" (the core samplers that read it), "bits"}; DEFAULTS: name ->
-# default. tests/test_options.py checks ReplayCore.__init__'s defaults above against them.
+# default. scripts/generate.py writes ReplayCore.__init__'s option keywords above from them.
 OPTIONS: dict[str, dict[str, Any]]
 DEFAULTS: dict[str, Any]
 STORAGE_DEFAULTS: dict[str, Any]

@@ -3,8 +3,8 @@
 ``OPTIONS`` is the core's option table (``kOptions`` in ``cpp/replaycore/options.cpp``): for
 each option its type, its default, its choices and the core samplers that read it. The buffer
 classes take their options' names, defaults and checks from it (``ReplayBuffer.__init__``),
-their signatures are built from it, and tests/core/test_options.py checks the stubs, the README and
-the samplers guide against it.
+their signatures are built from it, and scripts/generate.py writes the stub's keywords, the
+README's option table and the samplers guide's from it.
 """
 
 from __future__ import annotations

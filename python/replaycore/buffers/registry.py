@@ -3,10 +3,11 @@
 ``SAMPLERS`` holds one :class:`SamplerRow` per sampler, in the order tables and figures show
 them: its short name (``make_buffer``'s, the command line's, the results folders'), its class,
 its core sampler (``replaycore._core.SAMPLERS``, from the C++ table ``kSamplers`` in
-cpp/replaycore/samplers.cpp) and a one-line summary. ``BUFFERS`` maps short names to classes.
-The SB3 buffers (``replaycore.sb3.SB3_BUFFERS``), the command line's choices and help, the
-summary tables' order, the plots' colours, the benchmarks' kinds and the soak follow these rows;
-tests/buffers/test_registry.py checks the exports, the README's table and the reference pages against them.
+cpp/replaycore/samplers.cpp), a one-line summary and what it draws. ``BUFFERS`` maps short
+names to classes. The SB3 buffers (``replaycore.sb3.SB3_BUFFERS``), the command line's choices
+and help, the summary tables' order, the plots' colours, the benchmarks' kinds and the soak
+follow these rows; scripts/generate.py writes the export lists, the SB3 classes and the tables
+of the README and the docs from them.
 """
 
 from __future__ import annotations
