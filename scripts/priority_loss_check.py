@@ -76,7 +76,7 @@ def main() -> None:
     for protocol in args.protocols.split(","):
         for env in args.envs.split(","):
             uer = None
-            for buffer in ("uer", "per", "ter"):
+            for buffer in ("uer", "per", "ter"):  # the check's chosen buffers (the docstring's), not every sampler
                 if buffer == "uer" and protocol != "cpu" and "cpu" in args.protocols.split(","):
                     uer = next(r for r in rows if r["env"] == env and r["buffer"] == "uer")["weighted_loss"]
                     continue  # UER is the same run under every protocol
