@@ -277,8 +277,9 @@ def run_train(args: argparse.Namespace) -> int:
     import torch
 
     from replaycore.study.dqn.run_directory import RunMismatch
-    from replaycore.study.dqn.trainer import RunInputError, check_inputs, train
+    from replaycore.study.dqn.trainer import RunInputError, check_inputs
     from replaycore.study.experiments.protocols import run_config
+    from replaycore.study.experiments.worker import train_run
 
     # Every input is checked before anything is written to --out (or --fresh deletes anything).
     message = unknown_env_message([args.env])
@@ -315,7 +316,8 @@ def run_train(args: argparse.Namespace) -> int:
     already_done = (args.out / "done.json").exists()
     with one_line_warnings():
         try:
-            result = train(
+            result = train_run(
+                args.protocol,
                 args.env,
                 args.buffer,
                 config,
@@ -325,7 +327,6 @@ def run_train(args: argparse.Namespace) -> int:
                 progress=not args.no_progress,
                 tensorboard=args.tensorboard,
                 resume=not args.fresh,
-                extra_config={"protocol": args.protocol},
             )
         except RunMismatch as error:  # raised before the run writes anything
             print(f"error: {error}", file=sys.stderr)

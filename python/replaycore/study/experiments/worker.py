@@ -9,6 +9,15 @@ from typing import Any
 from replaycore.study.experiments.grid import RunSpec
 
 
+def train_run(protocol: str, env: str, buffer: str, config: Any, **train_kwargs: Any) -> Any:
+    """One DQN run under the named ``protocol`` (``config`` is its ``run_config``): ``train``,
+    with the protocol recorded in config.json. The command line's ``train`` and every sweep
+    backend (``run_spec``) run through it."""
+    from replaycore.study.dqn.trainer import train
+
+    return train(env, buffer, config, extra_config={"protocol": protocol}, **train_kwargs)
+
+
 def run_spec(spec: RunSpec, progress: bool = False) -> dict[str, Any]:
     """Trains (or resumes, or skips when finished) the run ``spec`` describes."""
     result: dict[str, Any] = {
@@ -21,12 +30,12 @@ def run_spec(spec: RunSpec, progress: bool = False) -> dict[str, Any]:
     try:
         import torch
 
-        from replaycore.study.dqn.trainer import train
         from replaycore.study.experiments.protocols import run_config
 
         torch.set_num_threads(spec.threads)
         config = run_config(spec.protocol, spec.env, spec.buffer, spec.overrides, spec.steps)
-        run = train(
+        run = train_run(
+            spec.protocol,
             spec.env,
             spec.buffer,
             config,
@@ -34,7 +43,6 @@ def run_spec(spec: RunSpec, progress: bool = False) -> dict[str, Any]:
             seed=spec.seed,
             device=spec.device,
             progress=progress,
-            extra_config={"protocol": spec.protocol},
         )
         result.update(
             ok=True,
