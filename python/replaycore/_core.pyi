@@ -93,6 +93,7 @@ class ReplayCore(metaclass=_Pybind11Type):
         *,
         # The sampler options (OPTIONS, the core's option table, in its order); a sampler
         # refuses the options it does not read.
+        # BEGIN GENERATED: options (scripts/generate.py, from OPTIONS)
         alpha: _Float = 0.6,
         beta: _Float = 0.4,
         eps: _Float = 1e-06,
@@ -103,6 +104,7 @@ class ReplayCore(metaclass=_Pybind11Type):
         n_step: _Int = 1,
         gamma: _Float = 0.99,
         weight_normalization: str = "memory",
+        # END GENERATED
     ) -> None: ...
     def add(
         self,
@@ -199,7 +201,7 @@ class ReplayCore(metaclass=_Pybind11Type):
 
 # The option table (kOptions in cpp/replaycore/options.cpp), in its order: name -> {"type",
 # "default", "choices", "samplers" (the core samplers that read it), "bits"}; DEFAULTS: name ->
-# default. tests/test_options.py checks ReplayCore.__init__'s defaults above against them.
+# default. scripts/generate.py writes ReplayCore.__init__'s option keywords above from them.
 OPTIONS: dict[str, dict[str, Any]]
 DEFAULTS: dict[str, Any]
 STORAGE_DEFAULTS: dict[str, Any]

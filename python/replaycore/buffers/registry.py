@@ -1,20 +1,37 @@
 """The table of samplers: one row per sampler, which every layer reads.
 
-``SAMPLERS`` holds one :class:`Sampler` row per sampler, in the order tables and figures show
+``SAMPLERS`` holds one :class:`SamplerRow` per sampler, in the order tables and figures show
 them: its short name (``make_buffer``'s, the command line's, the results folders'), its class,
 its core sampler (``replaycore._core.SAMPLERS``, from the C++ table ``kSamplers`` in
-cpp/replaycore/samplers.cpp) and a one-line summary. ``BUFFERS`` maps short names to classes.
-The SB3 buffers (``replaycore.sb3.SB3_BUFFERS``), the command line's choices and help, the
-summary tables' order, the plots' colours, the benchmarks' kinds and the soak follow these rows;
-tests/buffers/test_registry.py checks the exports, the README's table and the reference pages against them.
+cpp/replaycore/samplers.cpp), a one-line summary and what it draws. ``BUFFERS`` maps short
+names to classes. The SB3 buffers (``replaycore.sb3.SB3_BUFFERS``), the command line's choices
+and help, the summary tables' order, the plots' colours, the benchmarks' kinds and the soak
+follow these rows; scripts/generate.py writes the export lists, the SB3 classes and the tables
+of the README and the docs from them.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
-from replaycore.buffers.base import ReplayBuffer
+__all__ = [
+    "BUFFERS",
+    "NAMES",
+    "SAMPLERS",
+    "SamplerRow",
+    "check_options",
+    "core_sampler",
+    "keeps_priorities",
+    "make_buffer",
+    "options_of",
+    "refuse_option",
+    "sampler_row",
+    "short_name",
+]
+
+from replaycore.buffers.base import ReplayBuffer, core_sampler, options_of, refuse_option, short_name
 from replaycore.buffers.options import OPTIONS
 from replaycore.buffers.prioritized import PrioritizedReplay
 from replaycore.buffers.prioritized_state import PrioritizedStateReplay
@@ -25,14 +42,15 @@ from replaycore.buffers.uniform_state_action import UniformStateActionReplay
 
 
 @dataclass(frozen=True)
-class Sampler:
+class SamplerRow:
     """One sampler: its buffer class and what users read about it. ``name`` (the short name,
     ``uer``), ``core`` (the core sampler, ``uniform``), ``label`` (``UER``, as figures print it)
     and ``prioritized`` (whether it takes PER's options: PER, PSR, and TER for its mixed part)
     follow from the class."""
 
     cls: type[ReplayBuffer]
-    summary: str  # one line, for help texts and tables
+    summary: str  # one line of plain text, for help texts
+    draws: str  # what it draws, one line of Markdown, for the tables of the README and the docs
     name: str = field(init=False)
     core: str = field(init=False)
     label: str = field(init=False)
@@ -49,63 +67,52 @@ class Sampler:
             object.__setattr__(self, key, value)  # a frozen row's fields, set once
 
 
-SAMPLERS: tuple[Sampler, ...] = (
-    Sampler(UniformReplay, "uniform over transitions"),
-    Sampler(PrioritizedReplay, "transitions by TD error (Schaul et al., 2016)"),
-    Sampler(TopologicalReplay, "backward sweeps from terminal states, mixed with PER (Hong et al., 2021)"),
-    Sampler(UniformStateReplay, "uniform over states, then over a state's transitions"),
-    Sampler(UniformStateActionReplay, "uniform over (state, action) pairs, then over their transitions"),
-    Sampler(PrioritizedStateReplay, "states by their transitions' mean TD error, then uniform"),
+SAMPLERS: tuple[SamplerRow, ...] = (
+    SamplerRow(
+        UniformReplay,
+        "uniform over transitions",
+        "every live transition equally (Lin 1992; Mnih et al. 2015)",
+    ),
+    SamplerRow(
+        PrioritizedReplay,
+        "transitions by TD error (Schaul et al., 2016)",
+        r"transition *i* with probability ∝ (\|δᵢ\| + ε)^α, with importance weights (Schaul et al. 2016)",
+    ),
+    SamplerRow(
+        TopologicalReplay,
+        "backward sweeps from terminal states, mixed with PER (Hong et al., 2021)",
+        "backwards from terminal states along a reverse graph of states, mixed with PER (Hong et al. 2021)",
+    ),
+    SamplerRow(
+        UniformStateReplay,
+        "uniform over states, then over a state's transitions",
+        "every live **state** equally, then one of its transitions (thesis Def. 4.4)",
+    ),
+    SamplerRow(
+        UniformStateActionReplay,
+        "uniform over (state, action) pairs, then over their transitions",
+        "every live **(state, action)** pair equally (thesis §5.2)",
+    ),
+    SamplerRow(
+        PrioritizedStateReplay,
+        "states by their transitions' mean TD error, then uniform",
+        r"a live **state** with probability ∝ (its mean \|δ\| + ε)^α, then one of its transitions, with importance"
+        " weights toward USR (thesis §6.2)",
+    ),
 )
 
 BUFFERS: dict[str, type[ReplayBuffer]] = {row.name: row.cls for row in SAMPLERS}
 NAMES: tuple[str, ...] = tuple(BUFFERS)  # the short names, in the table's order
-_ROW_OF_CORE = {row.core: row for row in SAMPLERS}
 
 
-def sampler_row(name: str) -> Sampler:
-    """The row of the short name ``name``; ValueError naming the known ones otherwise."""
-    if not isinstance(name, str):
-        raise TypeError(f"name: expected a string, got {type(name).__name__}")
+def sampler_row(buffer: str) -> SamplerRow:
+    """The row of the short name ``buffer``; ValueError naming the known ones otherwise."""
+    if not isinstance(buffer, str):
+        raise TypeError(f"buffer: expected a string, got {type(buffer).__name__}")
     for row in SAMPLERS:
-        if row.name == name.lower():
+        if row.name == buffer.lower():
             return row
-    raise ValueError(f"unknown buffer {name!r}; expected one of {', '.join(NAMES)}")
-
-
-def short_name(core: str) -> str:
-    """The short name of the core sampler ``core``."""
-    return _ROW_OF_CORE[core].name
-
-
-def core_sampler(argument: str, value: Any, accepted: tuple[str, ...]) -> str:
-    """A sampler given by short name (``"per"``) or core name (``"prioritized"``) as its core
-    name, which must be one of ``accepted``; ValueError naming ``argument`` otherwise."""
-    if isinstance(value, str):
-        row = next((row for row in SAMPLERS if value in (row.name, row.core)), None)
-        if row is not None and row.core in accepted:
-            return row.core
-    expected = ", ".join(repr(short_name(core)) for core in accepted)
-    raise ValueError(f"{argument}: expected one of {expected}, got {value!r}")
-
-
-def options_of(cls: type[ReplayBuffer]) -> frozenset[str]:
-    """The keyword arguments ``cls`` takes: the common ones and its sampler's options."""
-    import inspect
-
-    common = {p for p in inspect.signature(ReplayBuffer.__init__).parameters if p not in ("self", "options")}
-    return frozenset(common | set(cls.option_names()))
-
-
-def refuse_option(cls: type[ReplayBuffer], name: str) -> None:
-    """TypeError: ``cls`` takes no option ``name``; names the buffers that take it."""
-    takers = [row.name for row in SAMPLERS if name in options_of(row.cls)]
-    where = (
-        f"{name} is an option of {', '.join(takers)}"
-        if takers
-        else f"expected some of {', '.join(sorted(options_of(cls)))}"
-    )
-    raise TypeError(f"{name}: {cls.name} ({cls.__name__}) takes no option {name!r}; {where}")
+    raise ValueError(f"unknown buffer {buffer!r}; expected one of {', '.join(NAMES)}")
 
 
 def check_options(cls: type[ReplayBuffer], names: Any) -> None:
@@ -114,18 +121,46 @@ def check_options(cls: type[ReplayBuffer], names: Any) -> None:
         refuse_option(cls, name)
 
 
-def make_buffer(name: str, **kwargs: Any) -> ReplayBuffer:
-    """Builds the buffer called ``name`` (a short name of ``SAMPLERS``: ``uer``, ``per``, ...).
+def make_buffer(buffer: str | None = None, **kwargs: Any) -> ReplayBuffer:
+    """Builds the buffer ``buffer`` (a short name of ``SAMPLERS``: ``uer``, ``per``, ...), the
+    argument that names a sampler everywhere (``ReplayServer(buffer)``, ``--buffer``).
 
     Keyword arguments go to the buffer's constructor; an option the buffer does not take
-    raises TypeError naming the buffers that take it.
+    raises TypeError naming the buffers that take it. ``name=`` still names the buffer, with a
+    DeprecationWarning.
     """
-    cls = sampler_row(name).cls
-    check_options(cls, kwargs)
-    return cls(**kwargs)
+    if "name" in kwargs:
+        if buffer is not None:
+            raise TypeError("make_buffer: give the buffer once, as buffer (name is its deprecated spelling)")
+        warnings.warn(
+            "make_buffer(name=...) is deprecated; the buffer is make_buffer's first argument, buffer",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        buffer = kwargs.pop("name")
+    if buffer is None:
+        raise TypeError("make_buffer: missing the buffer, a short name such as 'uer'")
+    return sampler_row(buffer).cls(**kwargs)  # the core refuses an option the buffer does not take
 
 
-def keeps_priorities(name: str) -> bool:
-    """Whether the buffer called ``name`` takes PER's options (``alpha``, ``beta``, ``eps``,
-    ``weight_normalization``): PER, PSR, and TER for its mixed part."""
-    return sampler_row(name).prioritized
+def keeps_priorities(buffer: str) -> bool:
+    """Deprecated: it goes by class, so it says True for TER mixed with UER. Ask the buffer
+    (``buffer.priorities is not None``) or its options (``"alpha" in cls.option_names()``)."""
+    warnings.warn(
+        "keeps_priorities(name) is deprecated; ask the buffer (buffer.priorities is not None) "
+        "or its class's options (cls.option_names())",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return sampler_row(buffer).prioritized
+
+
+def __getattr__(name: str) -> Any:
+    if name == "Sampler":  # the row's name until this release, which the C++ strategy shares
+        warnings.warn(
+            "replaycore.buffers.registry.Sampler is deprecated; the row is SamplerRow",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return SamplerRow
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

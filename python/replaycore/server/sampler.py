@@ -1,4 +1,4 @@
-"""``Sampler``: the learner's side, with ``prefetch`` sample requests kept in flight.
+"""``SampleStream``: the learner's side, with ``prefetch`` sample requests kept in flight.
 
 ``sample()`` returns the oldest request's batch and sends a new request before waiting, so
 while the learner trains on one batch the server already draws the next ``prefetch``. A
@@ -28,6 +28,7 @@ from __future__ import annotations
 import collections
 import math
 import uuid
+import warnings
 from typing import Any
 
 import numpy as np
@@ -44,7 +45,7 @@ def _to_numpy(values: Any) -> np.ndarray:
     return np.asarray(values)
 
 
-class Sampler:
+class SampleStream:
     """Samples batches of ``batch_size`` from a :class:`ReplayServer` (module docstring).
 
     Parameters
@@ -73,14 +74,12 @@ class Sampler:
         timeout: float | None = 300.0,
         reconnect_timeout: float | None = 60.0,
     ) -> None:
-        from replaycore.server.server import ReplayServer, _optional_positive_real
-
-        if not isinstance(server, ReplayServer):
+        if not isinstance(server, connection.ServerHandle):
             raise TypeError(f"server: expected a replaycore.server.ReplayServer, got {type(server).__name__}")
         self._batch_size = check.positive_int("batch_size", batch_size)
         self._prefetch = check.integer("prefetch", prefetch, minimum=0)
-        self._timeout = _optional_positive_real("timeout", timeout)
-        self._reconnect_timeout = _optional_positive_real("reconnect_timeout", reconnect_timeout)
+        self._timeout = check.optional_positive_real("timeout", timeout)
+        self._reconnect_timeout = check.optional_positive_real("reconnect_timeout", reconnect_timeout)
         limiter = server.rate_limiter
         if math.isfinite(limiter.window) and self._batch_size > limiter.window / 2:
             raise ValueError(
@@ -192,7 +191,7 @@ class Sampler:
         finally:
             self._updates.clear()
 
-    def __enter__(self) -> Sampler:
+    def __enter__(self) -> SampleStream:
         return self
 
     def __exit__(self, kind, value, traceback) -> None:
@@ -205,3 +204,14 @@ class Sampler:
     @property
     def batch_size(self) -> int:
         return self._batch_size
+
+
+def __getattr__(name: str) -> Any:
+    if name == "Sampler":  # its name until this release, which C++'s and the table's rows share
+        warnings.warn(
+            "replaycore.server.Sampler is deprecated; it is replaycore.server.SampleStream",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return SampleStream
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import math
 import os
+import warnings
 from typing import Any
 
 import numpy as np
@@ -14,29 +14,22 @@ from replaycore.buffers.registry import BUFFERS
 from replaycore.server import connection
 from replaycore.server.actor import CONTROL_SLOTS, INSERT_SLOTS, SAMPLE_SLOTS, ServerActor
 from replaycore.server.rate_limiter import MinSize, RateLimiter
+from replaycore.server.sampler import SampleStream
+from replaycore.server.writer import Writer
 
 import ray
 
 _VALIDATION_CAPACITY = 256  # the local copy that checks the arguments holds at most this many transitions
 
 
-def _optional_positive_real(name: str, value: Any) -> float | None:
-    if value is None:
-        return None
-    number = check.real(name, value)
-    if not (number > 0 and math.isfinite(number)):
-        raise ValueError(f"{name}: expected a finite real number > 0 or None, got {value!r}")
-    return number
-
-
-class ReplayServer:
+class ReplayServer(connection.ServerHandle):
     """One replaycore buffer in a Ray actor, with a rate limiter and scheduled checkpoints.
 
     ``ReplayServer("usr", capacity=100_000, obs_shape=(10, 10, 4), seed=0)`` takes
     :func:`replaycore.make_buffer`'s arguments (any sampler and option) and starts the actor
     (``ray.init`` first to join a cluster; otherwise Ray starts a local one). The handle is
     picklable: pass it to actor processes, which build a :class:`Writer` on it. The learner
-    builds a :class:`Sampler`, or calls :meth:`sample` directly.
+    builds a :class:`SampleStream`, or calls :meth:`sample` directly.
 
     Parameters
     ----------
@@ -125,7 +118,7 @@ class ReplayServer:
             )
         if checkpoint_every is not None:
             checkpoint_every = check.positive_int("checkpoint_every", checkpoint_every)
-        checkpoint_interval = _optional_positive_real("checkpoint_interval", checkpoint_interval)
+        checkpoint_interval = check.optional_positive_real("checkpoint_interval", checkpoint_interval)
         if checkpoint_dir is not None and checkpoint_every is None and checkpoint_interval is None:
             checkpoint_interval = 60.0
         if max_restarts is None:
@@ -205,15 +198,11 @@ class ReplayServer:
     # -- clients --------------------------------------------------------------------------
     def writer(self, **kwargs: Any):
         """A :class:`Writer` on this server (``num_envs``, ``chunk_size``, ...)."""
-        from replaycore.server.writer import Writer
-
         return Writer(self, **kwargs)
 
     def sampler(self, batch_size: int, **kwargs: Any):
-        """A :class:`Sampler` of ``batch_size`` (``prefetch``, ``device``, ...)."""
-        from replaycore.server.sampler import Sampler
-
-        return Sampler(self, batch_size, **kwargs)
+        """A :class:`SampleStream` of ``batch_size`` (``prefetch``, ``device``, ...)."""
+        return SampleStream(self, batch_size, **kwargs)
 
     # -- calls ----------------------------------------------------------------------------
     def _call(self, method: str, *args: Any, reconnect_timeout: float | None = 60.0) -> Any:
@@ -229,7 +218,7 @@ class ReplayServer:
         """One batch (a :class:`replaycore.Batch`), once the rate limiter allows it; waits at
         most ``timeout`` seconds (None: for ever), then raises RateLimiterTimeout."""
         batch_size = check.positive_int("batch_size", batch_size)
-        timeout = _optional_positive_real("timeout", timeout)
+        timeout = check.optional_positive_real("timeout", timeout)
         return self._call("sample", batch_size, timeout)[1]
 
     def update_priorities(self, index: Any, td_error: Any) -> int:
@@ -237,8 +226,16 @@ class ReplayServer:
         return self._call("update_priorities", None, np.asarray(index), np.asarray(td_error))
 
     def set_beta(self, beta: float) -> None:
-        """Sets a prioritized buffer's importance-weight exponent (no-op for the others)."""
-        self._call("set_beta", check.real("beta", beta))
+        """Deprecated: assign ``server.priorities.beta`` (or ``BetaSchedule.apply(server, step)``)."""
+        warnings.warn(
+            "ReplayServer.set_beta is deprecated; assign server.priorities.beta, as with a buffer",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        if self.priorities is not None:
+            self.priorities.beta = beta
+        else:
+            check.real("beta", beta)
 
     def replay_counts(self, kind: str = "transition") -> np.ndarray:
         return self._call("replay_counts", kind)
@@ -322,8 +319,20 @@ class ReplayServer:
         return bool(self._spec["restartable"])
 
     @property
+    def priorities(self) -> ServerPriorities | None:
+        """The priority capability, as a buffer's ``priorities``: a :class:`ServerPriorities`
+        when the server's buffer keeps priorities (PER, PSR, TER mixed with PER), else None."""
+        return ServerPriorities(self) if self._spec["has_priorities"] else None
+
+    @property
     def has_priorities(self) -> bool:
-        return bool(self._spec["has_priorities"])
+        """Deprecated: ``server.priorities is not None``."""
+        warnings.warn(
+            "ReplayServer.has_priorities is deprecated; use server.priorities is not None, as with a buffer",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.priorities is not None
 
     @property
     def n_step(self) -> int:
@@ -331,3 +340,25 @@ class ReplayServer:
 
     def __repr__(self) -> str:
         return f"ReplayServer({self._spec['buffer_name']!r}, capacity={self._spec['capacity']})"
+
+
+class ServerPriorities:
+    """A server's priority capability (``server.priorities``), as a buffer's
+    :class:`replaycore.Priorities`: ``beta`` reads and sets the importance-weight exponent of
+    the server's buffer (assign it to anneal it; ``BetaSchedule.apply(server, step)`` does), and
+    ``update`` is the server's ``update_priorities``."""
+
+    def __init__(self, server: ReplayServer) -> None:
+        self._server = server
+
+    @property
+    def beta(self) -> float:
+        return float(self._server._call("beta"))
+
+    @beta.setter
+    def beta(self, value: float) -> None:
+        self._server._call("set_beta", check.real("beta", value))
+
+    def update(self, index: Any, td_error: Any) -> int:
+        """The server's ``update_priorities``: the rows still live; returns how many."""
+        return self._server.update_priorities(index, td_error)
