@@ -16,10 +16,9 @@ def one_torch_thread():
 
 
 # The markers (registered in pyproject.toml), given here by file so that each test module says
-# nothing of them: a developer's `python -m pytest` deselects slow, ray and lint tests, and
-# .ci/run runs them all.
+# nothing of them: a developer's `python -m pytest` deselects slow and ray tests, and
+# .ci/run runs them all. The static checks are not tests: scripts/lint.sh.
 MARKED_FILES = {
-    "lint": {"test_format.py", "test_stubs.py", "test_docs.py"},  # ruff, clang-format, mypy, stubtest, mkdocs
     "slow": {  # each takes tens of seconds or more on 2 cores: DQN runs, examples, soak
         "test_dqn_train.py",
         "test_experiments_sweep.py",

@@ -1,15 +1,12 @@
-"""The hand-written stubs python/replaycore/_core.pyi against the compiled module.
+"""The stubs python/replaycore/_core.pyi against the compiled module's signatures.
 
-mypy's stubtest checks that every class, method and property exists on both sides (and
-nothing extra); pybind11 methods carry no introspectable signature, so a second test reads the
-signature pybind11 writes on each method's first docstring line and compares parameter names,
-order and defaults with the stub's.
+stubtest (scripts/lint.sh) checks that every class, method and property exists on both sides;
+pybind11 methods carry no introspectable signature, so these tests read the signature pybind11
+writes on each method's first docstring line and compare parameter names, order and defaults
+with the stub's.
 """
 
 import ast
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,28 +14,11 @@ import pytest
 import replaycore
 from replaycore import _core
 
-PACKAGE_ROOT = Path(replaycore.__file__).resolve().parent.parent
 STUB = Path(replaycore.__file__).resolve().parent / "_core.pyi"
 
 
 def test_stub_file_and_py_typed_ship_with_the_package():
     assert STUB.is_file() and (STUB.parent / "py.typed").is_file()
-
-
-def test_stubtest_finds_no_drift(tmp_path):
-    pytest.importorskip("mypy.stubtest", reason="mypy is not installed")
-    env = dict(os.environ)
-    if PACKAGE_ROOT.name != "site-packages":  # a source checkout: point python and mypy at it
-        env.update(PYTHONPATH=str(PACKAGE_ROOT), MYPYPATH=str(PACKAGE_ROOT))  # (mypy refuses site-packages here)
-    result = subprocess.run(
-        [sys.executable, "-m", "mypy.stubtest", "--strict-type-check-only", "--concise", "replaycore._core"],
-        cwd=tmp_path,  # keeps mypy's cache out of the repository
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
 
 
 def split_top_level(text):
