@@ -27,8 +27,10 @@ find_package(Eigen3 3.4 CONFIG REQUIRED)
 # The core: plain C++, no Python.
 add_library(replaycore_core STATIC
   cpp/replaycore/checkpoint.cpp
+  cpp/replaycore/episode_index.cpp
   cpp/replaycore/exact_hash.cpp
   cpp/replaycore/frame_layout.cpp
+  cpp/replaycore/goal_draws.cpp
   cpp/replaycore/inline_layout.cpp
   cpp/replaycore/key_index.cpp
   cpp/replaycore/n_step.cpp

@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
@@ -25,6 +26,13 @@ SamplerKind parse_sampler(const std::string& name) {
   for (const SamplerSpec& spec : sampler_specs())
     expected += std::string(expected.empty() ? "'" : ", '") + spec.name + "'";
   throw py::value_error("sampler: expected one of " + expected + ", got '" + name + "'");
+}
+
+GoalStrategy parse_goal_strategy(const std::string& name) {
+  if (name == "future") return GoalStrategy::future;
+  if (name == "final") return GoalStrategy::final;
+  if (name == "episode") return GoalStrategy::episode;
+  throw py::value_error("goal_selection_strategy: expected 'future', 'final' or 'episode', got '" + name + "'");
 }
 
 CountKind parse_count_kind(const std::string& name) {
@@ -253,6 +261,46 @@ class PyReplay {
     // The packed frames the core gathered, split into one array per column.
     const py::ssize_t rows = static_cast<py::ssize_t>(batch_size);
     return with_observations(batch, columns_.split(out.obs, rows), columns_.split(out.next_obs, rows));
+  }
+
+  // sample() plus hindsight goals (ReplayBuffer::sample_with_goals): (batch, goal index per row
+  // (-1: not relabeled), next_obs of each row's goal index (a dict for dict observations)).
+  py::tuple sample_with_goals(py::handle batch_size_value, const std::string& strategy_name,
+                              py::handle relabel_count_value) {
+    constexpr int64_t kMaxBatch = int64_t{1} << 24;
+    const int64_t batch_size = integer_scalar(batch_size_value, "batch_size", 1, kMaxBatch);
+    const GoalStrategy strategy = parse_goal_strategy(strategy_name);
+    const int64_t relabel_count = integer_scalar(relabel_count_value, "relabel_count", 0, batch_size);
+    SampleOutput out;
+    py::object batch = batches_.take(static_cast<py::ssize_t>(batch_size), out);
+    const py::ssize_t rows = static_cast<py::ssize_t>(batch_size);
+    py::array_t<int64_t> goals(rows);
+    std::vector<uint8_t> goal_frames(static_cast<size_t>(batch_size) * static_cast<size_t>(core_->frame_bytes()));
+    {
+      py::gil_scoped_release release;
+      core_->sample_with_goals(batch_size, out, strategy, relabel_count, goals.mutable_data(), goal_frames.data());
+    }
+    if (columns_.empty()) {
+      Shape frame_shape{rows};
+      frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());
+      py::array goal_next_obs(numpy_dtype(dtype_), frame_shape);
+      std::memcpy(goal_next_obs.mutable_data(), goal_frames.data(), goal_frames.size());
+      return py::make_tuple(batch, goals, goal_next_obs);
+    }
+    batch = with_observations(batch, columns_.split(out.obs, rows), columns_.split(out.next_obs, rows));
+    return py::make_tuple(batch, goals, columns_.split(goal_frames.data(), rows));
+  }
+
+  // The episodes of live indices: (first live index, last index so far, finished).
+  py::tuple episodes(py::handle index) {
+    const auto indices = index_column(index, "index");
+    const py::ssize_t rows = indices.shape(0);
+    py::array_t<int64_t> first(rows);
+    py::array_t<int64_t> last(rows);
+    py::array_t<bool> finished(rows);
+    core_->episodes(rows, as_indices(indices), reinterpret_cast<uint64_t*>(first.mutable_data()),
+                    reinterpret_cast<uint64_t*>(last.mutable_data()), finished.mutable_data());
+    return py::make_tuple(first, last, finished);
   }
 
   void update_priorities(py::handle index, py::handle td_error) {
@@ -532,6 +580,10 @@ void bind_replay_buffer(py::module_& m) {
       .def("add_batch", &PyReplay::add_batch, py::arg("obs"), py::arg("action"), py::arg("reward"), py::arg("next_obs"),
            py::arg("terminated"), py::arg("truncated") = py::none())
       .def("sample", &PyReplay::sample, py::arg("batch_size"))
+      .def("sample_with_goals", &PyReplay::sample_with_goals, py::arg("batch_size"), py::arg("strategy"),
+           py::arg("relabel_count"))
+      .def("episodes", &PyReplay::episodes, py::arg("index"))
+      .def("truncate_episodes", [](PyReplay& self) { return self.core().truncate_episodes(); })
       .def("update_priorities", &PyReplay::update_priorities, py::arg("index"), py::arg("td_error"))
       .def("priorities", &PyReplay::priorities, py::arg("index"))
       .def("replay_counts", &PyReplay::replay_counts, py::arg("kind"))

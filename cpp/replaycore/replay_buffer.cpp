@@ -70,11 +70,13 @@ void ReplayBuffer::add(int64_t count, const uint8_t* obs, const uint8_t* next_ob
     if (ring_.full()) {
       const int64_t oldest = ring_.oldest_slot();
       for (IndexPart* part : parts_) part->evict(oldest);
+      if (episodes_) episodes_->evict(ring_);
     }
     const uint64_t index = ring_.append(obs + i * bytes, next_obs + i * bytes, actions + i * action_bytes, rewards[i],
                                         terminated[i], truncated ? truncated[i] : false);
     const int64_t slot = ring_.live_slot(index);
     ring_.reset_replays(slot);
+    if (episodes_) episodes_->append(ring_, index);
     const NewTransition added{slot, key_scratch_[i], next_key_scratch_[i]};
     for (IndexPart* part : parts_) part->insert(added);
   }
@@ -96,6 +98,10 @@ void ReplayBuffer::encode_keys(const uint8_t* frames, int64_t count, uint64_t* k
 void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
   if (count <= 0) throw std::invalid_argument("batch_size: expected a positive integer, got " + std::to_string(count));
   Lock lock(mutex_);
+  sample_locked(count, out);
+}
+
+void ReplayBuffer::sample_locked(int64_t count, const SampleOutput& out) {
   if (ring_.size() == 0) throw std::invalid_argument("cannot sample from an empty buffer; add transitions first");
   sampler_->draw(DrawInputs{ring_, rng_, states_.get(), config_.beta}, count, out.indices, out.weights);
   // The indices' slots, once; the replay counters live in the slot records the gather reads.
@@ -115,6 +121,63 @@ void ReplayBuffer::sample(int64_t count, const SampleOutput& out) {
   }
   // Only the transition counters: state and state-action counts derive from them (KeyIndex).
   for (int64_t i = 0; i < count; ++i) ring_.count_replay(slot_scratch_[static_cast<size_t>(i)]);
+}
+
+const EpisodeIndex& ReplayBuffer::episode_index() {
+  if (!episodes_) episodes_ = std::make_unique<EpisodeIndex>(ring_);
+  return *episodes_;
+}
+
+void ReplayBuffer::sample_with_goals(int64_t count, const SampleOutput& out, GoalStrategy strategy,
+                                     int64_t relabel_count, int64_t* goals, uint8_t* goal_next_obs) {
+  if (count <= 0) throw std::invalid_argument("batch_size: expected a positive integer, got " + std::to_string(count));
+  if (relabel_count < 0 || relabel_count > count) {
+    throw std::invalid_argument("relabel_count: expected an integer in [0, " + std::to_string(count) + "], got " +
+                                std::to_string(relabel_count));
+  }
+  if (config_.n_step != 1) {
+    throw std::invalid_argument("n_step: hindsight relabeling recomputes one-step rewards; expected n_step=1, got " +
+                                std::to_string(config_.n_step));
+  }
+  Lock lock(mutex_);
+  if (ring_.size() == 0) throw std::invalid_argument("cannot sample from an empty buffer; add transitions first");
+  const EpisodeIndex& episodes = episode_index();
+  sample_locked(count, out);
+  draw_goals(ring_, episodes, rng_, strategy, count, out.indices, relabel_count, goals, goal_rows_scratch_);
+  if (goal_next_obs) {
+    goal_read_scratch_.resize(static_cast<size_t>(count));
+    for (int64_t i = 0; i < count; ++i) {
+      goal_read_scratch_[static_cast<size_t>(i)] = goals[i] >= 0 ? static_cast<uint64_t>(goals[i]) : out.indices[i];
+    }
+    ring_.gather(goal_read_scratch_.data(), count, nullptr, goal_next_obs, nullptr, nullptr, nullptr, nullptr);
+  }
+}
+
+void ReplayBuffer::episodes(int64_t count, const uint64_t* indices, uint64_t* first, uint64_t* last, bool* finished) {
+  Lock lock(mutex_);
+  check_live(count, indices);
+  const EpisodeIndex& episodes = episode_index();
+  for (int64_t i = 0; i < count; ++i) {
+    const uint64_t end = episodes.last(ring_, indices[i]);
+    if (first) first[i] = episodes.first(ring_, indices[i]);
+    if (last) last[i] = end;
+    if (finished) finished[i] = EpisodeIndex::finished(ring_, end);
+  }
+}
+
+int64_t ReplayBuffer::truncate_episodes() {
+  Lock lock(mutex_);
+  const uint64_t total = ring_.total_added();
+  const uint64_t envs = static_cast<uint64_t>(ring_.num_envs());
+  int64_t closed = 0;
+  // The newest transitions of the streams: the last num_envs indices (those that are live).
+  for (uint64_t index = total >= envs ? total - envs : 0; index < total; ++index) {
+    if (!ring_.is_live(index) || EpisodeIndex::finished(ring_, index)) continue;
+    ring_.set_truncated(index);
+    if (episodes_) episodes_->close(static_cast<int64_t>(index % envs));
+    ++closed;
+  }
+  return closed;
 }
 
 void ReplayBuffer::read(int64_t count, const uint64_t* indices, uint8_t* obs, uint8_t* next_obs, uint8_t* actions,

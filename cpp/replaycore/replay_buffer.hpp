@@ -16,6 +16,8 @@
 #include <mutex>
 #include <vector>
 
+#include "episode_index.hpp"
+#include "goal_draws.hpp"
 #include "index_part.hpp"
 #include "obs_columns.hpp"
 #include "replay_config.hpp"
@@ -66,6 +68,26 @@ class ReplayBuffer {
   // Throws std::invalid_argument when the buffer is empty. O(count * (frame bytes + n_step)),
   // plus O(count log n) for the prioritized parts.
   void sample(int64_t count, const SampleOutput& out);
+
+  // sample(), then hindsight goals for the drawn rows (goal_draws.hpp), under one lock:
+  // goals[i] is row i's goal index, or -1 for the count - relabel_count rows not relabeled, and
+  // goal_next_obs (count frames, may be null) the next_obs of each row's goal index (of the
+  // drawn transition itself where -1). Builds the episode index on its first call (O(size));
+  // requires n_step == 1 and 0 <= relabel_count <= count (std::invalid_argument otherwise,
+  // before anything is drawn). Replay counters and priorities are the drawn transitions';
+  // a goal index is read, not replayed. O(count * frame bytes) besides sample().
+  void sample_with_goals(int64_t count, const SampleOutput& out, GoalStrategy strategy, int64_t relabel_count,
+                         int64_t* goals, uint8_t* goal_next_obs);
+
+  // The episode of each live index (episode_index.hpp): its first live index, its last index
+  // so far and whether it has ended (any output may be null). Throws for an index not live.
+  // Builds the episode index on its first call (O(size)), then O(count).
+  void episodes(int64_t count, const uint64_t* indices, uint64_t* first, uint64_t* last, bool* finished);
+
+  // Ends every stream's episode in progress: sets truncated on each stream's newest transition
+  // whose terminated and truncated are both unset, so that the stream's next add starts a new
+  // episode (SB3's truncate_last_trajectory). Returns how many it set. O(num_envs).
+  int64_t truncate_episodes();
 
   // Copies live transitions by index (any output may be null); throws for an index not live.
   void read(int64_t count, const uint64_t* indices, uint8_t* obs, uint8_t* next_obs, uint8_t* actions, float* rewards,
@@ -122,6 +144,8 @@ class ReplayBuffer {
   void save_payload(Writer& out) const;
   void load_state(Reader& in);
   void require_encoder(const char* what) const;
+  void sample_locked(int64_t count, const SampleOutput& out);
+  const EpisodeIndex& episode_index();  // built on first use
   const KeyIndex& index_for(CountKind kind) const;
 
   ReplayConfig config_;
@@ -139,6 +163,12 @@ class ReplayBuffer {
   std::unique_ptr<Sampler> sampler_;
   // states_ (when kept), then the sampler's parts: the order of insert, evict, save and load.
   std::vector<IndexPart*> parts_;
+
+  // Built on the first episode query and kept from then on (O(1) per add); null before, so a
+  // buffer that never asks pays nothing. Not in checkpoints: it is derived from the ring.
+  std::unique_ptr<EpisodeIndex> episodes_;
+  std::vector<int64_t> goal_rows_scratch_;
+  std::vector<uint64_t> goal_read_scratch_;
 
   std::vector<uint64_t> key_scratch_;
   std::vector<uint64_t> next_key_scratch_;

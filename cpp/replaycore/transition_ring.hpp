@@ -122,6 +122,8 @@ class TransitionRing {
     return wide_actions() ? hash_bytes(wide_action(slot), static_cast<size_t>(action_bytes_), 0)
                           : static_cast<uint64_t>(record(slot).action);
   }
+  // Sets a live index's truncated flag (ending its episode where it stands).
+  void set_truncated(uint64_t index) { record(at_.live_slot(index)).truncated = 1; }
   float reward(int64_t slot) const { return record(slot).reward; }
   bool terminated(int64_t slot) const { return record(slot).terminated != 0; }
   bool truncated(int64_t slot) const { return record(slot).truncated != 0; }
