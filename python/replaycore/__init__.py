@@ -23,6 +23,7 @@ from replaycore.buffers import (
     make_buffer,
 )
 from replaycore.encoders import ExactHash, RandomProjection, StateEncoder
+from replaycore.hindsight import HindsightSampler
 from replaycore.vector_env import VectorEnvAdder
 
 _moved.install()  # the study's old import paths, for one release
@@ -39,6 +40,7 @@ __all__ = [
     "Priorities",
     "Batch",
     "ExactHash",
+    "HindsightSampler",
     "PrioritizedReplay",
     "PrioritizedStateReplay",
     "RandomProjection",

@@ -27,10 +27,12 @@ from replaycore.sb3.buffers import (  # noqa: E402
     UniformStateReplayBuffer,
 )
 from replaycore.sb3.dqn import DQN  # noqa: E402
+from replaycore.sb3.her import HerReplayBuffer  # noqa: E402
 from replaycore.sb3.samples import WeightedDictReplayBufferSamples, WeightedReplayBufferSamples  # noqa: E402
 
 __all__ = [
     "DQN",
+    "HerReplayBuffer",
     "SB3_BUFFERS",
     "PrioritizedReplayBuffer",
     "PrioritizedStateReplayBuffer",

@@ -307,7 +307,12 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
         ``DictReplayBufferSamples`` (:class:`WeightedDictReplayBufferSamples`): the observations
         are dicts of tensors, one per key.
         """
-        batch = self.replaycore_buffer.sample(batch_size)
+        return self._samples(self.replaycore_buffer.sample(batch_size), batch_size, env)
+
+    def _samples(
+        self, batch: Any, batch_size: int, env: VecNormalize | None
+    ) -> WeightedReplayBufferSamples | WeightedDictReplayBufferSamples:
+        """A replaycore batch as SB3's samples, normalized by ``env`` (sample()'s second half)."""
         watch = getattr(self, "_unupdated_priorities", None)  # None in buffers pickled without it
         if watch is not None:
             watch.sampled()
