@@ -28,6 +28,7 @@ MARKED_FILES = {
         "test_n_step_learners.py",
         "test_sb3_examples.py",
         "test_sb3_atari.py",
+        "test_sb3_her_training.py",
         "test_soak.py",
         "test_analysis_study.py",
         "test_docs_snippets.py",
