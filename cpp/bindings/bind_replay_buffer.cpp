@@ -265,20 +265,47 @@ class PyReplay {
 
   // sample() plus hindsight goals (ReplayBuffer::sample_with_goals): (batch, goal index per row
   // (-1: not relabeled), next_obs of each row's goal index (a dict for dict observations)).
+  // With dict observations and `achieved_key`/`desired_key` (two columns of one size), the
+  // relabeling is done here instead: each relabeled row's obs and next_obs `desired_key` become
+  // its goal's next_obs `achieved_key`, and the third item is None.
   py::tuple sample_with_goals(py::handle batch_size_value, const std::string& strategy_name,
-                              py::handle relabel_count_value) {
+                              py::handle relabel_count_value, const py::object& achieved_key,
+                              const py::object& desired_key) {
     constexpr int64_t kMaxBatch = int64_t{1} << 24;
     const int64_t batch_size = integer_scalar(batch_size_value, "batch_size", 1, kMaxBatch);
     const GoalStrategy strategy = parse_goal_strategy(strategy_name);
     const int64_t relabel_count = integer_scalar(relabel_count_value, "relabel_count", 0, batch_size);
+    const bool relabel_here = !achieved_key.is_none() || !desired_key.is_none();
+    std::pair<size_t, size_t> achieved{0, 0};
+    std::pair<size_t, size_t> desired{0, 0};
+    if (relabel_here) {
+      if (columns_.empty())
+        throw py::value_error("achieved_key: names a column of dict observations; this buffer has arrays");
+      achieved = columns_.column_range(py::cast<std::string>(achieved_key), "achieved_key");
+      desired = columns_.column_range(py::cast<std::string>(desired_key), "desired_key");
+      if (achieved.second != desired.second) {
+        throw py::value_error("desired_key: expected a column of the achieved goal's size (" +
+                              std::to_string(achieved.second) + " bytes), got " + std::to_string(desired.second));
+      }
+    }
     SampleOutput out;
     py::object batch = batches_.take(static_cast<py::ssize_t>(batch_size), out);
     const py::ssize_t rows = static_cast<py::ssize_t>(batch_size);
     py::array_t<int64_t> goals(rows);
-    std::vector<uint8_t> goal_frames(static_cast<size_t>(batch_size) * static_cast<size_t>(core_->frame_bytes()));
+    const size_t frame_bytes = static_cast<size_t>(core_->frame_bytes());
+    std::vector<uint8_t> goal_frames(static_cast<size_t>(batch_size) * frame_bytes);
     {
       py::gil_scoped_release release;
       core_->sample_with_goals(batch_size, out, strategy, relabel_count, goals.mutable_data(), goal_frames.data());
+      if (relabel_here) {
+        const int64_t* goal = goals.data();
+        for (int64_t row = 0; row < batch_size; ++row) {
+          if (goal[row] < 0) continue;
+          const size_t at = static_cast<size_t>(row) * frame_bytes;
+          std::memcpy(out.obs + at + desired.first, goal_frames.data() + at + achieved.first, achieved.second);
+          std::memcpy(out.next_obs + at + desired.first, goal_frames.data() + at + achieved.first, achieved.second);
+        }
+      }
     }
     if (columns_.empty()) {
       Shape frame_shape{rows};
@@ -288,6 +315,7 @@ class PyReplay {
       return py::make_tuple(batch, goals, goal_next_obs);
     }
     batch = with_observations(batch, columns_.split(out.obs, rows), columns_.split(out.next_obs, rows));
+    if (relabel_here) return py::make_tuple(batch, goals, py::none());
     return py::make_tuple(batch, goals, columns_.split(goal_frames.data(), rows));
   }
 
@@ -581,7 +609,7 @@ void bind_replay_buffer(py::module_& m) {
            py::arg("terminated"), py::arg("truncated") = py::none())
       .def("sample", &PyReplay::sample, py::arg("batch_size"))
       .def("sample_with_goals", &PyReplay::sample_with_goals, py::arg("batch_size"), py::arg("strategy"),
-           py::arg("relabel_count"))
+           py::arg("relabel_count"), py::arg("achieved_key") = py::none(), py::arg("desired_key") = py::none())
       .def("episodes", &PyReplay::episodes, py::arg("index"))
       .def("truncate_episodes", [](PyReplay& self) { return self.core().truncate_episodes(); })
       .def("update_priorities", &PyReplay::update_priorities, py::arg("index"), py::arg("td_error"))

@@ -79,6 +79,13 @@ std::vector<uint8_t> DictObservations::pack(py::handle value, py::ssize_t& rows,
   return frames;
 }
 
+std::pair<size_t, size_t> DictObservations::column_range(const std::string& key, const char* name) const {
+  for (const Column& column : columns_) {
+    if (column.name == key) return {column.offset, column.bytes};
+  }
+  throw py::value_error(std::string(name) + ": expected one of the columns " + expected_keys() + ", got '" + key + "'");
+}
+
 py::dict DictObservations::split(const uint8_t* frames, py::ssize_t rows) const {
   py::dict out;
   for (const Column& column : columns_) {

@@ -7,6 +7,7 @@
 #include <pybind11/pybind11.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "numpy_inputs.hpp"
@@ -31,6 +32,10 @@ class DictObservations {
 
   // A dict of one new array per column, (rows, *shape) in its dtype, from `rows` packed frames.
   py::dict split(const uint8_t* frames, py::ssize_t rows) const;
+
+  // Where column `key` lies in a packed frame: (offset, bytes); a ValueError naming `name` and
+  // the columns when there is no such column.
+  std::pair<size_t, size_t> column_range(const std::string& key, const char* name) const;
 
   // [(name, shape, dtype)] in column order, as obs_spec was given.
   py::list spec() const;

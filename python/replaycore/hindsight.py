@@ -141,14 +141,13 @@ class HindsightSampler:
         """:meth:`sample` as numpy, and each row's goal index (``-1`` for a row kept as stored)."""
         batch_size = check.integer("batch_size", batch_size)
         relabel_count = int(self.her_ratio * batch_size) if batch_size > 0 else 0
-        batch, goals, goal_next_obs = self.buffer._core.sample_with_goals(
-            batch_size, self.goal_selection_strategy, relabel_count
+        # The core draws the goals and writes them into the relabeled rows' desired goals.
+        batch, goals, _ = self.buffer._core.sample_with_goals(
+            batch_size, self.goal_selection_strategy, relabel_count, self.achieved_goal_key, self.desired_goal_key
         )
         rows = np.flatnonzero(goals >= 0)
         if rows.size:
-            new_goals = goal_next_obs[self.achieved_goal_key][rows]
-            batch.obs[self.desired_goal_key][rows] = new_goals
-            batch.next_obs[self.desired_goal_key][rows] = new_goals
+            new_goals = batch.obs[self.desired_goal_key][rows]
             row_infos = [{} for _ in range(rows.size)] if infos is None else list(infos(batch.index[rows]))
             rewards = np.asarray(
                 self.compute_reward(batch.next_obs[self.achieved_goal_key][rows], new_goals, row_infos)

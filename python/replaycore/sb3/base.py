@@ -23,7 +23,7 @@ from replaycore.sb3.infos import truncation_flags
 from replaycore.sb3.samples import WeightedDictReplayBufferSamples, WeightedReplayBufferSamples
 from replaycore.sb3.spaces import action_layout, observation_layout, stacked_frames
 from replaycore.sb3.unupdated_priorities import UnupdatedPriorities
-from replaycore.torch_output import to_tensor
+from replaycore.torch_output import _to_tensor
 
 # Constructor arguments of the replaycore buffer that this class derives from SB3's arguments.
 _DERIVED = ("capacity", "obs_shape", "obs_dtype", "obs_spec", "action_shape", "action_dtype", "num_envs")
@@ -327,7 +327,7 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
             dones=self._tensor(batch.terminated.astype(np.float32).reshape(-1, 1)),
             rewards=self._tensor(np.asarray(reward, dtype=np.float32)),
             discounts=None
-            if batch.discount is None or self.replaycore_buffer.n_step == 1
+            if batch.discount is None or self.options.get("n_step", 1) == 1
             else self._tensor(batch.discount.reshape(-1, 1)),
             weights=self._tensor(batch.weight.reshape(-1, 1)),
             indices=batch.index,
@@ -340,7 +340,9 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
 
     def _tensor(self, array: np.ndarray) -> th.Tensor:
         # The sampled arrays are fresh, so sharing their memory (CPU) or pinning them (CUDA) is safe.
-        return to_tensor(array, self.device)
+        # SB3 has resolved self.device already (get_device), so it is not resolved per array.
+        device = self.device if isinstance(self.device, th.device) else th.device(self.device)
+        return _to_tensor(th, array, device, None)
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> WeightedReplayBufferSamples:
         raise NotImplementedError(
