@@ -69,6 +69,7 @@ SMALLER = {
     "integrations.md": [
         ("model.learn(100_000)", "model.learn(300)"),
         ("model.learn(20_000)", "model.learn(150)"),
+        ("model.learn(5_000)", "model.learn(120)"),
         ("buffer_size=1_000_000", "buffer_size=1_000"),
         ('device="cuda"', 'device="cpu"'),
     ],
