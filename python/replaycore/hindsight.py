@@ -53,6 +53,14 @@ def strategy_name(strategy: Any) -> str:
 class HindsightSampler:
     """Samples a replaycore buffer with hindsight relabeling, for CleanRL-style loops.
 
+    A relabeled row's goal is the ``next_obs[achieved_goal_key]`` of the chosen step; it
+    replaces ``desired_goal`` in both ``obs`` and ``next_obs``, and ``reward`` becomes
+    ``compute_reward(next_obs[achieved_goal_key], new goal, infos)``. Everything else
+    (action, ``terminated``, ``weight``, ``index``) is the drawn transition's: priorities
+    updated with ``index`` go to it, and its replay counter counts the draw once; the goal's
+    step is read, not replayed. An episode still in progress is relabeled only with goals up
+    to its newest step, and an episode partly evicted by FIFO with its live steps only.
+
     Parameters
     ----------
     buffer:
@@ -70,14 +78,6 @@ class HindsightSampler:
         episode's last) or ``"episode"`` (any step of the episode); SB3's enum is accepted.
     achieved_goal_key, desired_goal_key:
         The columns of the goals (SB3's and gymnasium-robotics' names by default).
-
-    A relabeled row's goal is the ``next_obs[achieved_goal_key]`` of the chosen step; it
-    replaces ``desired_goal`` in both ``obs`` and ``next_obs``, and ``reward`` becomes
-    ``compute_reward(next_obs[achieved_goal_key], new goal, infos)``. Everything else
-    (action, ``terminated``, ``weight``, ``index``) is the drawn transition's: priorities
-    updated with ``index`` go to it, and its replay counter counts the draw once; the goal's
-    step is read, not replayed. An episode still in progress is relabeled only with goals up
-    to its newest step, and an episode partly evicted by FIFO with its live steps only.
     """
 
     def __init__(
