@@ -30,6 +30,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "prefetch.hpp"
 #include "transition_ring.hpp"
 
 namespace replaycore {
@@ -53,6 +54,14 @@ class EpisodeIndex {
   }
   uint64_t last(const TransitionRing& ring, uint64_t index) const {
     return last_[static_cast<size_t>(ring.live_slot(first(ring, index)))];
+  }
+  // The two lines last() reads, as hints, in two steps: the start of `index`'s slot, then (once
+  // that has arrived) the head's entry. Callers overlap a batch's misses with them.
+  void prefetch_start(const TransitionRing& ring, uint64_t index) const {
+    prefetch(&start_[static_cast<size_t>(ring.live_slot(index))]);
+  }
+  void prefetch_last(const TransitionRing& ring, uint64_t index) const {
+    prefetch(&last_[static_cast<size_t>(ring.live_slot(first(ring, index)))]);
   }
   static bool finished(const TransitionRing& ring, uint64_t last) {
     const TransitionRecord& record = ring.record_of(last);

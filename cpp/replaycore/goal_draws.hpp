@@ -13,7 +13,8 @@
 // Which rows are relabeled: exactly `relabel_count` of the `count` rows, a uniformly random
 // subset (partial Fisher-Yates over the rows), so a sampler whose rows come in an order
 // (PER's stratified segments) relabels none of them preferentially. The others keep their
-// stored goal (goal index -1). O(count) RNG calls and O(1) index queries a row.
+// stored goal (goal index -1). The rows are picked first, then their goals drawn in row-pick
+// order. O(count) RNG calls and O(1) index queries a row.
 #include <cstdint>
 #include <vector>
 
