@@ -126,3 +126,16 @@ def test_atari_measures_memory_and_speed(tmp_path):
         "sample / memcpy of the batch",
         "add stacked / add whole",
     }
+
+
+def test_her_times_every_library(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from bench import her
+
+    out = tmp_path / "her.json"
+    assert her.main(["--rounds", "1", "--capacity", "500", "--calls", "4", "--blocks", "2", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    expected = {f"her.replaycore.{s}" for s in her.SAMPLERS} | {"her.sb3", "her_plain.replaycore.uer"}
+    assert expected <= set(result["times"])
+    assert {f"{name} / her.sb3" for name in expected - {"her.sb3"}} <= set(result["ratios"])
+    assert result["notes"]["tianshou"] == "not installed"
