@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from enum import Enum
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -142,16 +142,16 @@ class HindsightSampler:
         batch_size = check.integer("batch_size", batch_size)
         relabel_count = int(self.her_ratio * batch_size) if batch_size > 0 else 0
         # The core draws the goals and writes them into the relabeled rows' desired goals.
-        batch, goals, _ = self.buffer._core.sample_with_goals(
+        sampled, goals, _ = self.buffer._core.sample_with_goals(
             batch_size, self.goal_selection_strategy, relabel_count, self.achieved_goal_key, self.desired_goal_key
         )
+        batch = cast(Batch, sampled)  # a Batch, built by the core (registered by replaycore.buffers.base)
+        obs, next_obs = cast(dict[str, np.ndarray], batch.obs), cast(dict[str, np.ndarray], batch.next_obs)
         rows = np.flatnonzero(goals >= 0)
         if rows.size:
-            new_goals = batch.obs[self.desired_goal_key][rows]
+            new_goals = obs[self.desired_goal_key][rows]
             row_infos = [{} for _ in range(rows.size)] if infos is None else list(infos(batch.index[rows]))
-            rewards = np.asarray(
-                self.compute_reward(batch.next_obs[self.achieved_goal_key][rows], new_goals, row_infos)
-            )
+            rewards = np.asarray(self.compute_reward(next_obs[self.achieved_goal_key][rows], new_goals, row_infos))
             if rewards.size != rows.size:
                 raise ValueError(
                     f"compute_reward: expected one reward per relabeled row ({rows.size}), got shape {rewards.shape}"

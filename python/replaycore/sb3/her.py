@@ -40,7 +40,7 @@ def _sb3_buffer_class(sampler: Any) -> type[ReplaycoreReplayBuffer]:
     return SB3_BUFFERS[sampler]
 
 
-class HerReplayBuffer(ReplaycoreReplayBuffer, SB3HerReplayBuffer):
+class HerReplayBuffer(ReplaycoreReplayBuffer, SB3HerReplayBuffer):  # type: ignore[misc]  # _get_samples refuses
     """SB3's :class:`~stable_baselines3.HerReplayBuffer` with replaycore's storage and sampling.
 
     Usable as ``replay_buffer_class=replaycore.sb3.HerReplayBuffer`` in SB3's SAC, TD3, DDPG and
@@ -153,7 +153,8 @@ class HerReplayBuffer(ReplaycoreReplayBuffer, SB3HerReplayBuffer):
     def _reset_infos(self) -> None:
         # The info dict of each stored step, by slot (index % capacity), with copy_info_dict.
         capacity = self.replaycore_buffer.capacity
-        self.infos = np.array([{} for _ in range(capacity)], dtype=object) if self.copy_info_dict else None
+        infos = np.array([{} for _ in range(capacity)], dtype=object) if self.copy_info_dict else None
+        self.infos = infos  # type: ignore[assignment]  # SB3's is always an array; None without copy_info_dict
 
     # -- SB3's environment handling ------------------------------------------------------
     def __getstate__(self) -> dict[str, Any]:
@@ -200,7 +201,7 @@ class HerReplayBuffer(ReplaycoreReplayBuffer, SB3HerReplayBuffer):
         infos: list[dict[str, Any]],
     ) -> None:
         first = self.replaycore_buffer.total_added
-        super().add(obs, next_obs, action, reward, done, infos)
+        super().add(obs, next_obs, action, reward, done, infos)  # type: ignore[arg-type]  # dicts: a Dict space
         if self.infos is not None:
             capacity = len(self.infos)
             for env_index in range(self.n_envs):
