@@ -41,7 +41,7 @@ class UnupdatedPriorities:
                 "update_priorities: use replaycore.sb3.DQN, which weights the loss and updates them, or call "
                 "replay_buffer.update_priorities(samples.indices, td_errors) after each gradient step",
                 UnupdatedPrioritiesWarning,
-                stacklevel=3,
+                stacklevel=4,  # the caller of sample(): sample -> _samples -> sampled
             )
 
     def updated_priorities(self) -> None:
