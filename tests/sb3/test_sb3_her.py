@@ -324,3 +324,25 @@ def test_plain_api_bad_input():
     her = rc.HindsightSampler(buffer, GoalEnv().compute_reward)
     with pytest.raises(ValueError, match="empty buffer"):
         her.sample(8)
+
+
+class InfoRewardEnv(GoalEnv):
+    """A reward that is the step its info dict names: shows which info each row was given."""
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        return np.array([i.get("step", -1) for i in info], np.float32)
+
+
+def test_copy_info_dict_passes_each_relabeled_rows_own_info():
+    rows = episode_rows(LENGTHS)
+    ours = HerReplayBuffer(1000, SPACE, ACTIONS, DummyVecEnv([InfoRewardEnv]), n_envs=2, copy_info_dict=True, seed=6)
+    fill(ours, rows)
+    samples = ours.sample(256)
+    *_, rows_relabeled = relabeled(samples)
+    step = samples.observations["observation"].numpy()[:, 1]
+    np.testing.assert_array_equal(samples.rewards.numpy()[rows_relabeled, 0], step[rows_relabeled])
+    without = HerReplayBuffer(1000, SPACE, ACTIONS, DummyVecEnv([InfoRewardEnv]), n_envs=2, seed=6)
+    fill(without, rows)
+    samples = without.sample(256)
+    *_, rows_relabeled = relabeled(samples)
+    assert np.all(samples.rewards.numpy()[rows_relabeled, 0] == -1)  # empty dicts, as SB3 passes
