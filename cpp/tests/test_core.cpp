@@ -14,7 +14,9 @@
 #include <string>
 #include <vector>
 
+#include "replaycore/episode_index.hpp"
 #include "replaycore/exact_hash.hpp"
+#include "replaycore/goal_draws.hpp"
 #include "replaycore/key_index.hpp"
 #include "replaycore/n_step.hpp"
 #include "replaycore/obs_columns.hpp"
@@ -341,6 +343,53 @@ void test_n_step_windows_follow_their_stream() {
   CHECK(rewards[5] == 50.0f && last[5] == 9 && discounts[5] == 0.5f);
 }
 
+// The episode index kept through appends and FIFO evictions (three interleaved streams, random
+// episode ends) against a brute-force walk over the live transitions, and against an index
+// built afresh from the ring; every goal drawn lies in its row's episode, at or after the row
+// for "future", never beyond the episode's last index so far.
+void test_episode_index_stays_exact_under_eviction() {
+  const int64_t capacity = 20;
+  const uint64_t streams = 3;
+  TransitionRing ring(capacity, 4, static_cast<int64_t>(streams));
+  EpisodeIndex kept(ring);
+  Rng rng(7);
+  const uint8_t frame[4] = {0, 0, 0, 0};
+  std::vector<int64_t> rows;
+  for (int step = 0; step < 200; ++step) {
+    if (ring.full()) kept.evict(ring);
+    const bool terminated = rng.below(8) == 0;
+    const bool truncated = !terminated && rng.below(10) == 0;
+    kept.append(ring, ring.append(frame, frame, kNoAction, 0.0f, terminated, truncated));
+    const EpisodeIndex built(ring);
+    auto ended = [&](uint64_t i) { return ring.record_of(i).terminated != 0 || ring.record_of(i).truncated != 0; };
+    for (uint64_t t = ring.oldest_index(); t < ring.total_added(); ++t) {
+      uint64_t first = t;
+      while (first >= ring.oldest_index() + streams && !ended(first - streams)) first -= streams;
+      uint64_t last = t;
+      while (!ended(last) && last + streams < ring.total_added()) last += streams;
+      CHECK(kept.first(ring, t) == first && built.first(ring, t) == first);
+      CHECK(kept.last(ring, t) == last && built.last(ring, t) == last);
+    }
+    std::vector<uint64_t> indices;
+    for (uint64_t t = ring.oldest_index(); t < ring.total_added(); ++t) indices.push_back(t);
+    const int64_t count = static_cast<int64_t>(indices.size());
+    std::vector<int64_t> goals(indices.size());
+    for (const GoalStrategy strategy : {GoalStrategy::future, GoalStrategy::final, GoalStrategy::episode}) {
+      draw_goals(ring, kept, rng, strategy, count, indices.data(), count / 2, goals.data(), rows);
+      int64_t relabeled = 0;
+      for (int64_t row = 0; row < count; ++row) {
+        if (goals[row] < 0) continue;
+        ++relabeled;
+        const uint64_t t = indices[row], goal = static_cast<uint64_t>(goals[row]);
+        CHECK(goal % streams == t % streams && goal <= kept.last(ring, t) && goal >= kept.first(ring, t));
+        if (strategy == GoalStrategy::future) CHECK(goal >= t);
+        if (strategy == GoalStrategy::final) CHECK(goal == kept.last(ring, t));
+      }
+      CHECK(relabeled == count / 2);
+    }
+  }
+}
+
 // PSR's part against a recomputation from the live transitions, through FIFO eviction over
 // many wraps and priority updates whose magnitudes swing between 1e6 and 1e-3 (the case where
 // incremental sums cancel): every state's sum stays within 1e-12 of the exact sum relative to
@@ -450,6 +499,7 @@ void test_every_option_row_is_readable_and_its_default_in_range() {
 int main() {
   test_every_option_row_is_readable_and_its_default_in_range();
   test_n_step_windows_follow_their_stream();
+  test_episode_index_stays_exact_under_eviction();
   test_key_index_stays_exact_under_random_churn();
   test_key_index_oldest_first_follows_a_fifo();
   test_sum_tree_prefix_search();
