@@ -21,6 +21,7 @@ from replaycore.buffers import (
 
 # END GENERATED
 from replaycore.encoders import ExactHash, RandomProjection, StateEncoder
+from replaycore.hindsight import HindsightSampler
 from replaycore.vector_env import VectorEnvAdder
 
 _moved.install()  # the study's old import paths, for one release
@@ -37,6 +38,7 @@ __all__ = [
     "Priorities",
     "Batch",
     "ExactHash",
+    "HindsightSampler",
     "RandomProjection",
     "ReplayBuffer",
     "StateEncoder",

@@ -31,10 +31,12 @@ from replaycore.sb3.buffers import (  # noqa: E402
 
 # END GENERATED
 from replaycore.sb3.dqn import DQN  # noqa: E402
+from replaycore.sb3.her import HerReplayBuffer  # noqa: E402
 from replaycore.sb3.samples import WeightedDictReplayBufferSamples, WeightedReplayBufferSamples  # noqa: E402
 
 __all__ = [
     "DQN",
+    "HerReplayBuffer",
     "SB3_BUFFERS",
     "ReplaycoreReplayBuffer",
     "WeightedDictReplayBufferSamples",
