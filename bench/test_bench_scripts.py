@@ -1,8 +1,9 @@
-"""compare_peers.py, memory.py and in_training_loop.py still run end to end and report what they
+"""compare_peers.py, memory.py, in_training_loop.py, atari.py and dict_obs.py still run end to end and report what they
 should (tiny buffers and call counts, untimed: the numbers mean nothing here)."""
 
 import json
 
+import numpy as np
 import pytest
 
 from bench import compare_peers, in_training_loop, memory
@@ -126,3 +127,31 @@ def test_atari_measures_memory_and_speed(tmp_path):
         "sample / memcpy of the batch",
         "add stacked / add whole",
     }
+
+
+def test_dict_obs_times_every_case(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from bench import dict_obs
+
+    out = tmp_path / "dict.json"
+    arguments = ["--rounds", "2", "--capacity", "300", "--calls", "40", "--blocks", "2", "--warmup-calls", "8"]
+    assert dict_obs.main([*arguments, "--kinds", "uer", "per", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    libraries = ["replaycore.uer", "replaycore-sb3.uer", "replaycore.per", "replaycore-sb3.per"]
+    assert set(result["times_us"]) == {f"{op}.{name}" for op in ("add", "sample") for name in [*libraries, "sb3"]}
+    assert all(len(t["rounds"]) == 2 and min(t["rounds"]) > 0 for t in result["times_us"].values())
+    assert set(result["ratios"]) == {f"{op}.{name} / {op}.sb3" for op in ("add", "sample") for name in libraries}
+
+
+def test_dict_obs_stream_is_fetch_shaped_episodes():
+    from bench import dict_obs
+
+    data = dict_obs.stream(120)
+    assert {k: v.shape for k, v in data["obs"].items()} == {k: (120, *s) for k, s in dict_obs.SPEC.items()}
+    ends = np.flatnonzero(data["truncated"])
+    assert ends.tolist() == [49, 99] and not data["terminated"].any()
+    inside = np.setdiff1d(np.arange(119), ends)  # next_obs is the next obs except at an episode's end
+    for key in dict_obs.SPEC:
+        assert np.array_equal(data["next_obs"][key][inside], data["obs"][key][inside + 1]), key
+        assert not np.array_equal(data["next_obs"][key][ends], data["obs"][key][ends + 1]), key
+    assert np.array_equal(data["obs"]["achieved_goal"], data["obs"]["observation"][:, :3])
