@@ -71,7 +71,10 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
       several, observations are stored whole.
     * ``seed`` (default ``None``): seeds replaycore's sampling RNG. ``None`` draws it from
       numpy's global RNG, which SB3 seeds with the algorithm's ``seed``, so ``DQN(seed=...)``
-      runs are reproducible as with SB3's own buffer.
+      runs are reproducible as with SB3's own buffer. The draw happens once, when the buffer is
+      built, and moves numpy's global stream, which SB3 also explores with: the run repeats
+      exactly, but it is not the run SB3's own buffer gives. An explicit ``seed`` leaves the
+      stream untouched.
 
     Observations are stored as uint8, bool or float32 (see :mod:`replaycore.sb3.spaces`), and
     sampled observations keep that dtype. Actions may be Discrete (DQN), Box (SAC, TD3, DDPG),
