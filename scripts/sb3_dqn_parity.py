@@ -155,8 +155,12 @@ def figure(curves: dict[str, dict[int, list[dict]]], path: Path, steps: int) -> 
             continue
         for rows in runs.values():
             ax.plot([r["step"] for r in rows], [r["mean_return"] for r in rows], color=colour, alpha=0.2, lw=0.8)
-        grid = [r["step"] for r in next(iter(runs.values()))]
-        mean = np.mean([[r["mean_return"] for r in rows] for rows in runs.values()], axis=0)
+        by_step: dict[int, list[float]] = {}
+        for rows in runs.values():
+            for r in rows:
+                by_step.setdefault(r["step"], []).append(r["mean_return"])
+        grid = sorted(by_step)
+        mean = [np.mean(by_step[step]) for step in grid]  # over the seeds evaluated at that step
         ax.plot(grid, mean, color=colour, lw=2, label=f"{LABELS[name]} (mean of {len(runs)} seeds)")
     ax.set_xlabel("environment steps")
     ax.set_ylabel("greedy evaluation return")
