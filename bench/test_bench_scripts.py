@@ -1,5 +1,6 @@
-"""compare_peers.py, memory.py, in_training_loop.py, atari.py and dict_obs.py still run end to end and report what they
-should (tiny buffers and call counts, untimed: the numbers mean nothing here)."""
+"""compare_peers.py, memory.py, in_training_loop.py, atari.py and dict_obs.py still run end to
+end and report what they should (tiny buffers and call counts, untimed: the numbers mean nothing
+here)."""
 
 import json
 
