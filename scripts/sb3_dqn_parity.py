@@ -194,7 +194,7 @@ def report(args) -> dict:
         "final_returns": finals,
         "final_means": {name: float(np.mean(v)) if v else None for name, v in finals.items()},
         "curve_means": curve_means,
-        "code": code_version(),
+        "report_code": code_version(),  # the code that wrote this summary
     }
     if len(seeds) >= 2:
         summary["mann_whitney"] = compare(finals)
