@@ -32,6 +32,7 @@ import os
 import statistics
 import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -158,6 +159,10 @@ def build_cases(args):
     from stable_baselines3.common.buffers import DictReplayBuffer
 
     from replaycore.sb3 import SB3_BUFFERS
+    from replaycore.sb3.unupdated_priorities import UnupdatedPrioritiesWarning
+
+    # The timed loops sample without training: a prioritized buffer's warning says so, once.
+    warnings.filterwarnings("ignore", category=UnupdatedPrioritiesWarning)
 
     filling = stream(args.capacity, seed=0)
     adding = stream(4 * args.calls, seed=1)
