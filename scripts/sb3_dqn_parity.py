@@ -3,6 +3,7 @@ UniformReplayBuffer, same settings, several seeds, seeded evaluations.
 
     python scripts/sb3_dqn_parity.py [--seeds 0 1 ... 9] [--steps 20000] [--jobs 2]
                                      [--out results/sb3-parity] [--figure docs/figures/sb3_parity_cartpole.png]
+    python scripts/sb3_dqn_parity.py --same-indices 0 2   # and seeds 0 and 2 at SB3's indices
     python scripts/sb3_dqn_parity.py --report-only     # the tests, table and figure from the saved curves
 
 Settings: RL Zoo's CartPole-v1 DQN (learning rate 2.3e-3, batch 64, buffer 100,000, updates from
@@ -20,6 +21,11 @@ as soon as it ends; a run whose file exists is not run again. Then the script co
 final evaluations (mean return of the last evaluation, per seed) with Mann-Whitney U tests
 (scipy): one-sided (replaycore's returns lower than SB3's) and two-sided, and writes
 ``<out>/summary.json``, a markdown table, and the curves' figure.
+
+--same-indices runs the given seeds once more with replaycore's buffer reading the rows SB3's
+buffer would draw (the same ``np.random.randint`` calls) and an explicit ``seed``, which leaves
+numpy's global stream alone; the summary says whether each such run's evaluations all equal
+SB3's run of the seed (``same_indices``).
 """
 
 from __future__ import annotations
@@ -36,7 +42,12 @@ from pathlib import Path
 import numpy as np
 
 BUFFERS = ("sb3", "replaycore")
-LABELS = {"sb3": "SB3 ReplayBuffer", "replaycore": "replaycore UniformReplayBuffer"}
+SAME_INDICES = "replaycore-sb3-indices"  # --same-indices: replaycore's storage read at SB3's draws
+LABELS = {
+    "sb3": "SB3 ReplayBuffer",
+    "replaycore": "replaycore UniformReplayBuffer",
+    SAME_INDICES: "replaycore at SB3's indices",
+}
 ENV_ID = "CartPole-v1"
 EVAL_SEED_BASE = 1_000_000
 # RL Zoo's hyperparameters for DQN on CartPole-v1 (hyperparams/dqn.yml).
@@ -63,7 +74,35 @@ def buffer_class(name: str):
         return ReplayBuffer
     from replaycore.sb3 import UniformReplayBuffer
 
+    if name == SAME_INDICES:
+        return sb3_indexed(UniformReplayBuffer)
     return UniformReplayBuffer
+
+
+def sb3_indexed(base):
+    """``base`` reading the transitions SB3's ReplayBuffer would sample: the same two
+    ``np.random.randint`` draws from numpy's global stream (rows, then envs), mapped to
+    replaycore's indices and read with ``replaycore_buffer.get`` (tests/sb3/test_sb3_same_indices.py
+    checks the same construction on a short run)."""
+    import torch
+    from stable_baselines3.common.type_aliases import ReplayBufferSamples
+
+    class SB3Indexed(base):
+        def sample(self, batch_size, env=None):
+            rows = np.random.randint(0, self.buffer_size if self.full else self.pos, size=batch_size)
+            envs = np.random.randint(0, high=self.n_envs, size=(batch_size,))
+            steps = self.replaycore_buffer.total_added // self.n_envs
+            step = rows + self.buffer_size * ((steps - 1 - rows) // self.buffer_size)  # the newest step in row r
+            t = self.replaycore_buffer.get(step * self.n_envs + envs)
+            return ReplayBufferSamples(
+                observations=torch.as_tensor(t.obs),
+                actions=torch.as_tensor(t.action.reshape(batch_size, -1)),
+                next_observations=torch.as_tensor(t.next_obs),
+                dones=torch.as_tensor(t.terminated.astype(np.float32).reshape(-1, 1)),
+                rewards=torch.as_tensor(t.reward.reshape(-1, 1)),
+            )
+
+    return SB3Indexed
 
 
 def curve_path(out: Path, name: str, seed: int) -> Path:
@@ -98,7 +137,17 @@ def run(name: str, seed: int, steps: int, eval_every: int, eval_episodes: int, o
                 evaluate(self.model)
             return self.num_timesteps < steps
 
-    model = DQN("MlpPolicy", ENV_ID, replay_buffer_class=buffer_class(name), seed=seed, device="cpu", **SETTINGS)
+    # The same-indices arm gets an explicit seed, so that no draw moves numpy's global stream.
+    buffer_kwargs = {"seed": 0} if name == SAME_INDICES else None
+    model = DQN(
+        "MlpPolicy",
+        ENV_ID,
+        replay_buffer_class=buffer_class(name),
+        replay_buffer_kwargs=buffer_kwargs,
+        seed=seed,
+        device="cpu",
+        **SETTINGS,
+    )
     start = time.perf_counter()
     model.learn(steps, callback=Evaluations())
     path = curve_path(Path(out), name, seed)
@@ -114,8 +163,8 @@ def run(name: str, seed: int, steps: int, eval_every: int, eval_episodes: int, o
 
 
 def read_curves(out: Path, seeds: list[int]) -> dict[str, dict[int, list[dict]]]:
-    curves: dict[str, dict[int, list[dict]]] = {name: {} for name in BUFFERS}
-    for name in BUFFERS:
+    curves: dict[str, dict[int, list[dict]]] = {name: {} for name in (*BUFFERS, SAME_INDICES)}
+    for name in curves:
         for seed in seeds:
             path = curve_path(out, name, seed)
             if path.exists():
@@ -173,7 +222,7 @@ def figure(curves: dict[str, dict[int, list[dict]]], path: Path, steps: int) -> 
 
 def report(args) -> dict:
     out = Path(args.out)
-    curves = read_curves(out, args.seeds)
+    curves = read_curves(out, sorted({*args.seeds, *args.same_indices}))
     seeds = [s for s in args.seeds if all(s in curves[name] for name in BUFFERS)]
     finals = {name: [curves[name][s][-1]["mean_return"] for s in seeds] for name in BUFFERS}
     # Descriptive only: each seed's mean over all its evaluations (the area under its curve).
@@ -198,6 +247,16 @@ def report(args) -> dict:
     }
     if len(seeds) >= 2:
         summary["mann_whitney"] = compare(finals)
+    # The same-indices runs against SB3's runs of the same seeds: every evaluation equal?
+    summary["same_indices"] = {
+        str(s): {
+            "identical_curve": curves[SAME_INDICES][s] == curves["sb3"][s],
+            "final_return": curves[SAME_INDICES][s][-1]["mean_return"],
+            "sb3_final_return": curves["sb3"][s][-1]["mean_return"],
+        }
+        for s in args.same_indices
+        if s in curves[SAME_INDICES] and s in curves["sb3"]
+    }
     with open(out / "summary.json", "w") as handle:
         json.dump(summary, handle, indent=1)
     print(f"\nFinal evaluation returns\n\n| buffer | {' | '.join(f'seed {s}' for s in seeds)} | mean |")
@@ -220,6 +279,11 @@ def report(args) -> dict:
             f"one-sided p (replaycore lower) = {test['p_one_sided_replaycore_lower']:.3f}, "
             f"two-sided p = {test['p_two_sided']:.3f}"
         )
+    for s, same in summary["same_indices"].items():
+        print(
+            f"seed {s}, {SAME_INDICES}: final {same['final_return']:.1f} (SB3's {same['sb3_final_return']:.1f}); "
+            f"every evaluation equal to SB3's run: {'yes' if same['identical_curve'] else 'NO'}"
+        )
     if args.figure:
         figure({name: {s: curves[name][s] for s in seeds} for name in BUFFERS}, Path(args.figure), args.steps)
         print(f"wrote {args.figure}")
@@ -235,11 +299,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="runs at once, one process each")
     parser.add_argument("--out", default="results/sb3-parity")
     parser.add_argument("--figure", default="docs/figures/sb3_parity_cartpole.png")
+    parser.add_argument(
+        "--same-indices",
+        type=int,
+        nargs="*",
+        default=[],
+        metavar="SEED",
+        help=f"also run these seeds with {SAME_INDICES} (replaycore's buffer at SB3's draws, an explicit seed)",
+    )
     parser.add_argument("--report-only", action="store_true", help="only the tests, table and figure")
     args = parser.parse_args(argv)
     out = Path(args.out)
     if not args.report_only:
-        todo = [(name, s) for s in args.seeds for name in BUFFERS if not curve_path(out, name, s).exists()]
+        todo = [(name, s) for s in args.seeds for name in BUFFERS] + [(SAME_INDICES, s) for s in args.same_indices]
+        todo = [(name, s) for name, s in todo if not curve_path(out, name, s).exists()]
         job = (args.steps, args.eval_every, args.eval_episodes, str(out))
         if args.jobs > 1:
             with ProcessPoolExecutor(args.jobs) as pool:

@@ -34,6 +34,7 @@ MARKED_FILES = {
         "test_actor_learner.py",
         "test_actor_learner_lost_actor.py",
         "test_figures_fit.py",
+        "test_sb3_dqn_parity_script.py",
     },
     "ray": {"test_actor_learner.py", "test_actor_learner_lost_actor.py"},  # the study's Ape-X DQN on a Ray cluster
 }

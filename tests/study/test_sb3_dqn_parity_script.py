@@ -1,6 +1,7 @@
 """scripts/sb3_dqn_parity.py: a short study writes every seed's curve, the summary with both
 Mann-Whitney tests and the figure; a run whose curve exists is not run again; the tests compare
-replaycore's final returns against SB3's in the stated direction."""
+replaycore's final returns against SB3's in the stated direction; a run with --same-indices
+(replaycore's buffer at SB3's draws, an explicit seed) repeats SB3's run evaluation for evaluation."""
 
 import csv
 import importlib.util
@@ -52,3 +53,12 @@ def test_the_one_sided_test_asks_whether_replaycore_is_lower(parity):
     assert lower["p_two_sided"] == pytest.approx(2 / 20)
     higher = parity.compare({"replaycore": [4.0, 5.0, 6.0], "sb3": [1.0, 2.0, 3.0]})
     assert higher["p_one_sided_replaycore_lower"] == pytest.approx(1.0)
+
+
+def test_the_same_indices_run_repeats_sb3s_run(parity, tmp_path):
+    # 1,300 steps: two rounds of 128 gradient steps (at steps 1,024 and 1,280) sample the buffer.
+    out = tmp_path / "parity"
+    arguments = ["--seeds", "0", "--same-indices", "0", "--steps", "1300", "--eval-every", "650"]
+    assert parity.main([*arguments, "--eval-episodes", "1", "--jobs", "1", "--out", str(out), "--figure", ""]) == 0
+    same = json.loads((out / "summary.json").read_text())["same_indices"]
+    assert list(same) == ["0"] and same["0"]["identical_curve"] is True
