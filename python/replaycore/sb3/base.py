@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any, ClassVar, cast
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -115,6 +115,10 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
                 for key, space in observation_space.spaces.items()
             }
             self.stored_obs_shape, self.stored_obs_dtype = (), np.dtype(np.uint8)  # unused with columns
+            # What add() checks each key against, looked up once per key and step.
+            self._columns = {
+                key: (*layout, observation_space.spaces[key]) for key, layout in self.stored_obs_spec.items()
+            }
         else:
             self.stored_obs_shape, self.stored_obs_dtype = observation_layout(observation_space)
         self.stored_action_shape, self.stored_action_dtype = action_layout(action_space)
@@ -240,33 +244,46 @@ class ReplaycoreReplayBuffer(ReplayBuffer):
                 f"{name}: expected a dict with the keys {', '.join(map(repr, self.stored_obs_spec))}, "
                 f"got {type(value).__name__}"
             )
-        spec, space = self.stored_obs_spec, cast(spaces.Dict, self.observation_space)
+        columns = self._columns
         return {
-            key: self._stored_observations(f"{name}[{key!r}]", column, *spec[key], space[key])
-            if key in spec
-            else column
+            key: self._stored_observations(name, column, *columns[key], key=key) if key in columns else column
             for key, column in value.items()
         }
 
     def _stored_observations(
-        self, name: str, value: Any, shape: tuple[int, ...], dtype: np.dtype, space: spaces.Space
+        self,
+        name: str,
+        value: Any,
+        shape: tuple[int, ...],
+        dtype: np.dtype,
+        space: spaces.Space,
+        key: str | None = None,
     ) -> np.ndarray:
+        """``value`` as stored: ``(n_envs, *shape)`` of ``dtype``; ``name`` (with ``[key]`` for a
+        Dict space's column) names it in errors."""
         array = np.asarray(value)
         expected = (self.n_envs, *shape)
-        if array.size != math.prod(expected):
-            raise ValueError(
-                f"{name}: expected {self.n_envs} observation(s) of shape {space.shape}, got shape {array.shape}"
-            )
+        if array.shape != expected:
+            if array.size != math.prod(expected):
+                raise ValueError(
+                    f"{_label(name, key)}: expected {self.n_envs} observation(s) of shape {space.shape}, "
+                    f"got shape {array.shape}"
+                )
+            array = array.reshape(expected)
+        if array.dtype == dtype:  # the common case: nothing to cast or check (add_batch copies it)
+            return np.ascontiguousarray(array)
         with np.errstate(invalid="ignore", over="ignore"):  # any value the cast changes is refused below
-            stored = np.ascontiguousarray(array.reshape(expected), dtype=dtype)
+            stored = np.ascontiguousarray(array, dtype=dtype)
         # The stored dtype holds every value of the space exactly (spaces.observation_layout);
         # a value outside it (a float for a uint8 or bool space, 256 for uint8) is refused, never
         # truncated. A float32 space rounds float64 values, the precision SB3 computes in.
-        if dtype.kind != "f" and array.dtype != dtype:
-            exact = stored.reshape(array.shape) == array
+        if dtype.kind != "f":
+            exact = stored == array
             if not np.all(exact):
-                bad = np.asarray(array).reshape(-1)[int(np.argmin(exact.reshape(-1)))]
-                raise ValueError(f"{name}: expected values that {dtype} holds exactly for {space}, got {bad!r}")
+                bad = array.reshape(-1)[int(np.argmin(exact.reshape(-1)))]
+                raise ValueError(
+                    f"{_label(name, key)}: expected values that {dtype} holds exactly for {space}, got {bad!r}"
+                )
         return stored
 
     def _stored_actions(self, value: Any) -> np.ndarray:
@@ -413,3 +430,8 @@ def _build_encoder(encoder: Any) -> StateEncoder | None:
         "encoder: expected a replaycore.RandomProjection or replaycore.ExactHash, a factory of one "
         f"(such as replaycore.ExactHash), or None, got {type(encoder).__name__}"
     )
+
+
+def _label(name: str, key: str | None) -> str:
+    """An observation's name in errors: ``obs``, or ``obs['desired_goal']`` for a Dict column."""
+    return name if key is None else f"{name}[{key!r}]"
