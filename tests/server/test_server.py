@@ -422,6 +422,32 @@ def test_the_sampler_gives_torch_tensors_with_device():
             sampler.flush()
 
 
+def test_priority_updates_ride_on_the_next_sample_request_and_apply_before_its_draw():
+    server = rs.ReplayServer("per", capacity=100, obs_shape=OBS_SHAPE, seed=3, num_cpus=0)
+    with server.writer() as writer:
+        for t in range(64):
+            writer.add_batch(*step_rows(0, 1, t, 8))
+    target = 17
+    td_error = np.where(np.arange(64) == target, 1000.0, 0.0)  # every other row at eps
+    with server.sampler(16, prefetch=0) as sampler:
+        sampler.sample()
+        for _ in range(3):
+            sampler.update_priorities(np.arange(64), td_error)
+            batch = sampler.sample()  # its request carried the update, applied before the draw
+            # P(target) = 1000^a / (1000^a + 63 eps^a) > 0.999 for PER's alpha 0.6, eps 1e-6
+            assert (np.asarray(batch.index) == target).sum() >= 14
+    stats = server.stats()
+    assert stats["riding_priority_updates"] == 3 and stats["priority_update_calls"] == 0
+    with server.sampler(16, prefetch=2) as sampler:
+        sampler.update_priorities(np.arange(64), np.ones(64))
+        sampler.flush()  # no request follows: flush sends it on its own and waits
+        assert server.stats()["priority_update_calls"] == 1
+        sampler.sample()
+        for _ in range(9):  # more than 8 without a sample() between: they go on their own
+            sampler.update_priorities(np.arange(64), np.ones(64))
+    assert server.stats()["priority_update_calls"] == 1 + 9
+
+
 def test_import_without_ray_names_the_extra():
     code = "import sys; sys.modules['ray'] = None\ntry:\n import replaycore.server\nexcept ImportError as e:\n print(e)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

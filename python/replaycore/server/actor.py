@@ -160,6 +160,8 @@ class ServerActor:
             "sample_wait_s": 0.0,
             "duplicate_chunks": 0,
             "stale_priority_rows": 0,
+            "priority_update_calls": 0,  # update_priorities calls of their own
+            "riding_priority_updates": 0,  # updates that came with a sample request
             "checkpoints": 0,
             "checkpoint_failures": 0,
             "checkpoint_stall_s": 0.0,
@@ -368,11 +370,18 @@ class ServerActor:
 
     # -- the learner ----------------------------------------------------------------------
     @_served("sample")
-    async def sample(self, batch_size: int, timeout: float | None, sampler_id: str | None = None):
+    async def sample(
+        self, batch_size: int, timeout: float | None, sampler_id: str | None = None, updates: tuple | list = ()
+    ):
         """``(incarnation, batch)`` once the limiter allows ``batch_size`` samples; counted for
-        ``sampler_id`` too (:meth:`reconcile`)."""
+        ``sampler_id`` too (:meth:`reconcile`). ``updates``, the sampler's priority updates
+        since its previous request (``(incarnation, index, td_error)`` each), are applied first,
+        in order, before any wait: one call carries both (an update's error fails the call)."""
         if self._closed:
             raise ServerClosed("sample: the replay server is closed")
+        for incarnation, index, td_error in updates:
+            self._update_priorities(incarnation, index, td_error)
+            self._stats["riding_priority_updates"] += 1
         waited = await self._wait_until(
             lambda: self._limiter.can_sample(self._inserts, self._samples, len(self._buffer), batch_size),
             timeout,
@@ -415,6 +424,10 @@ class ServerActor:
     async def update_priorities(self, incarnation: str | None, index: np.ndarray, td_error: np.ndarray) -> int:
         """Updates the rows still live; rows evicted since they were sampled, and batches drawn
         before a restart (another incarnation), are skipped. Returns the rows updated."""
+        self._stats["priority_update_calls"] += 1
+        return self._update_priorities(incarnation, index, td_error)
+
+    def _update_priorities(self, incarnation: str | None, index: np.ndarray, td_error: np.ndarray) -> int:
         index = np.asarray(index)
         td_error = np.asarray(td_error)
         if incarnation is not None and incarnation != self._incarnation:

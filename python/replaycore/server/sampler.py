@@ -10,10 +10,15 @@ Batches arrive through Ray's object store as a :class:`replaycore.Batch` of nump
 tensors (:func:`replaycore.torch_output.batch_to_torch`): torch cannot share read-only memory, so
 each array is copied once (into pinned memory for CUDA, then transferred without blocking).
 
-``update_priorities`` is sent without waiting; an error it raises on the server (the buffer's
-own ValueError for a bad ``td_error``) is raised by the next ``sample``, ``update_priorities`` or
-:meth:`flush`. Rows evicted since they were sampled, and batches from before a server restart,
-are skipped by the server.
+``update_priorities`` sends nothing by itself: the update rides on the next sample request,
+which the server takes by applying it, before it waits on the rate limiter or draws, so one
+call per step carries both. Updates go in a call of their own only when no request follows:
+more than 8 updates without a ``sample()`` between, :meth:`flush`, :meth:`close`, and the
+updates of prefetched requests that ``close`` cancels (applying an update twice leaves the same
+priority). An error an update raises on the server (the buffer's own ValueError for a bad
+``td_error``) fails the request that carried it (the updates after it in that request are not
+applied), so a later ``sample()`` raises it, or :meth:`flush` does. Rows evicted since they were sampled, and batches from before a server
+restart, are skipped by the server.
 
 **The limiter across restarts.** A restarted server's sample counter comes back from its
 checkpoint, which misses the batches drawn after it and holds batches drawn and never received
@@ -37,6 +42,7 @@ from replaycore import _validation as check
 from replaycore.server import connection
 
 _MAX_PENDING_UPDATES = 8  # updates sent and not yet confirmed before update_priorities waits
+_MAX_RIDING_UPDATES = 8  # updates kept for the next request before they go on their own
 
 
 def _to_numpy(values: Any) -> np.ndarray:
@@ -93,15 +99,19 @@ class SampleStream:
             self._device = resolve_device(device)
         self._server = server
         self._actor = server.actor
-        self._requests: collections.deque[Any] = collections.deque()
-        self._updates: collections.deque[Any] = collections.deque()
+        # Sample requests in flight, each with the priority updates it carries.
+        self._requests: collections.deque[tuple[Any, list[tuple[Any, ...]]]] = collections.deque()
+        self._riding: list[tuple[Any, ...]] = []  # updates for the next request
+        self._updates: collections.deque[Any] = collections.deque()  # update calls of their own
         self._incarnation: str | None = None
         self._id = uuid.uuid4().hex
         self.reconnects = 0
         self.transitions_received = 0  # in batches this sampler got, from every incarnation
 
     def _request(self) -> None:
-        self._requests.append(self._actor.sample.remote(self._batch_size, self._timeout, self._id))
+        updates, self._riding = self._riding, []
+        ref = self._actor.sample.remote(self._batch_size, self._timeout, self._id, updates)
+        self._requests.append((ref, updates))
 
     def sample(self):
         """The next batch: a :class:`replaycore.Batch`, or a ``TorchBatch`` with ``device``."""
@@ -109,7 +119,7 @@ class SampleStream:
         while True:
             if not self._requests:
                 self._request()
-            ref = self._requests.popleft()
+            ref, _ = self._requests.popleft()
             while len(self._requests) < self._prefetch:
                 self._request()
             try:
@@ -123,7 +133,8 @@ class SampleStream:
                     self._actor, self._server.restartable, self._reconnect_timeout, "sampler", error
                 )
                 self.reconnects += 1
-                self._requests.clear()  # requests to the dead server are lost; ask the new one
+                self._requests.clear()  # requests to the dead server are lost (their updates were
+                # for it, which the new one skips); ask the new one
         if self._incarnation is not None and incarnation != self._incarnation:
             # The server restarted: its sample counter came back from a checkpoint. It learns
             # what this sampler received before, so the rate limiter counts exactly that.
@@ -142,11 +153,17 @@ class SampleStream:
         return batch_to_torch(batch, self._device)
 
     def update_priorities(self, index: Any, td_error: Any) -> None:
-        """Sends the priorities of the last batch's rows; does not wait (module docstring)."""
-        index = _to_numpy(index)
-        td_error = _to_numpy(td_error)
-        self._updates.append(self._actor.update_priorities.remote(self._incarnation, index, td_error))
+        """The priorities of the last batch's rows, sent with the next sample request; does not
+        wait (module docstring)."""
+        self._riding.append((self._incarnation, _to_numpy(index), _to_numpy(td_error)))
+        if len(self._riding) > _MAX_RIDING_UPDATES:  # no sample() comes: they go on their own
+            self._send_alone(self._riding)
+            self._riding = []
         self._check_updates(block=len(self._updates) > _MAX_PENDING_UPDATES)
+
+    def _send_alone(self, updates: list[tuple[Any, ...]]) -> None:
+        for incarnation, index, td_error in updates:
+            self._updates.append(self._actor.update_priorities.remote(incarnation, index, td_error))
 
     def _check_updates(self, block: bool) -> None:
         while self._updates:
@@ -166,7 +183,11 @@ class SampleStream:
                 # holds the checkpoint's
 
     def flush(self) -> None:
-        """Waits until every priority update sent has been applied (and raises its error)."""
+        """Sends the updates no request has carried yet and waits until they, and every update
+        sent on its own, have been applied (and raises an error one raised). Updates riding on
+        prefetched requests are applied when the server takes those requests, before they wait."""
+        self._send_alone(self._riding)
+        self._riding = []
         while self._updates:
             self._check_updates(block=True)
 
@@ -175,13 +196,16 @@ class SampleStream:
         # waiting on the server or reported later as an unhandled error.
         requests = list(self._requests)
         self._requests.clear()
-        for ref in requests:
+        for ref, _ in requests:
             connection.ray.cancel(ref)
-        for ref in requests:
+        for ref, _ in requests:
             try:
                 connection.ray.get(ref, timeout=10)
             except Exception:  # noqa: BLE001, S110 - cancelled, closed or dead: nothing to keep
                 pass
+        # A cancelled request may not have applied its updates: they go again, ahead of the
+        # ones no request carried (an update applied twice leaves the same priority).
+        self._riding = [update for _, updates in requests for update in updates] + self._riding
 
     def close(self) -> None:
         """Cancels the prefetched requests and waits for the priority updates."""
@@ -200,6 +224,7 @@ class SampleStream:
         else:
             self._cancel_requests()
             self._updates.clear()
+            self._riding = []
 
     @property
     def batch_size(self) -> int:
