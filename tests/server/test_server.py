@@ -448,6 +448,44 @@ def test_priority_updates_ride_on_the_next_sample_request_and_apply_before_its_d
     assert server.stats()["priority_update_calls"] == 1 + 9
 
 
+DICT_SPEC = {"observation": ((5,), np.float32), "goal": ((2,), np.uint8), "flag": ((), np.bool_)}
+
+
+def dict_rows(t: np.ndarray) -> dict[str, np.ndarray]:
+    """Dict observations of steps t: each column a function of t, so rows read back exactly."""
+    t = np.asarray(t)
+    return {
+        "observation": (t[:, None] * 10 + np.arange(5)).astype(np.float32) / 7,
+        "goal": np.stack([t % 11, t % 251], axis=1).astype(np.uint8),
+        "flag": t % 3 == 0,
+    }
+
+
+def test_dict_observations_go_through_the_server_and_read_back_exactly():
+    server = rs.ReplayServer("usr", capacity=500, obs_spec=DICT_SPEC, state_keys=["goal"], seed=5, num_cpus=0)
+    t = np.arange(300)
+    obs, next_obs = dict_rows(t), dict_rows(t + 1)
+    action, reward, terminated = t % 4, t.astype(np.float64), t % 17 == 16
+    with server.writer(num_envs=2, chunk_size=32) as writer:
+        for start in range(0, 300, 30):
+            rows = slice(start, start + 30)
+            step = ({k: v[rows] for k, v in obs.items()}, action[rows], reward[rows])
+            writer.add_batch(*step, {k: v[rows] for k, v in next_obs.items()}, terminated[rows])
+    assert len(server) == 300
+    for batch in (server.sample(64), server.sample(64)):
+        steps = batch.reward.astype(np.int64)  # reward t identifies the row
+        for key, (shape, dtype) in DICT_SPEC.items():
+            assert batch.obs[key].dtype == dtype and batch.obs[key].shape == (64, *shape)
+            np.testing.assert_array_equal(batch.obs[key], dict_rows(steps)[key])
+            np.testing.assert_array_equal(batch.next_obs[key], dict_rows(steps + 1)[key])
+        np.testing.assert_array_equal(batch.action, steps % 4)
+    one_row = {key: column[0] for key, column in dict_rows([1]).items()}
+    with server.writer() as writer, pytest.raises(ValueError, match="obs: missing key 'goal'"):  # as a buffer's add
+        writer.add({"observation": one_row["observation"], "flag": True}, 0, 0.0, one_row, False)
+    with server.sampler(8, device="cpu") as sampler:  # dicts of tensors, as a local buffer's sample(device=)
+        assert sampler.sample().obs["goal"].shape == (8, 2)
+
+
 def test_import_without_ray_names_the_extra():
     code = "import sys; sys.modules['ray'] = None\ntry:\n import replaycore.server\nexcept ImportError as e:\n print(e)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

@@ -53,7 +53,16 @@ from replaycore.server.rate_limiter import RateLimiter
 import ray
 
 # The make_buffer arguments a writer needs to check rows exactly as the buffer does.
-STORAGE_ARGUMENTS = ("obs_shape", "obs_dtype", "action_shape", "action_dtype", "frame_stack", "frame_axis")
+STORAGE_ARGUMENTS = (
+    "obs_shape",
+    "obs_dtype",
+    "obs_spec",
+    "frame_key",
+    "action_shape",
+    "action_dtype",
+    "frame_stack",
+    "frame_axis",
+)
 
 
 # Ray's pools of call slots (module docstring). A writer holds at most max_in_flight insert
@@ -345,10 +354,13 @@ class ServerActor:
         """Stores one chunk, the next of its writer, in one step (no await)."""
         rows = len(records)
         chunk = wire.unpack(records, frames)
+        obs: Any = chunk["obs"]
+        next_obs: Any = chunk["next_obs"]
+        spec = self._buffer.obs_spec
+        if spec is not None:  # dict observations travel as frames of their columns side by side
+            obs, next_obs = wire.columns_of_frames(obs, spec), wire.columns_of_frames(next_obs, spec)
         first = self._buffer.total_added
-        self._buffer.add_batch(
-            chunk["obs"], chunk["action"], chunk["reward"], chunk["next_obs"], chunk["terminated"], chunk["truncated"]
-        )
+        self._buffer.add_batch(obs, chunk["action"], chunk["reward"], next_obs, chunk["terminated"], chunk["truncated"])
         priority = chunk.get("priority")
         if priority is not None and self._buffer.priorities is not None:
             # The actor's initial priorities, set in the same event-loop step as the rows, so no

@@ -16,6 +16,11 @@ A chunk is sent as ``(records, *frames)``:
 :func:`unpack` rebuilds ``obs`` and ``next_obs`` byte for byte (fancy indexing: one copy of
 each, O(rows)).
 
+**Dict observations** (a server with ``obs_spec``) travel as frames too: a row's columns, in
+the spec's order, side by side as bytes (:func:`frames_of_columns`), the layout the core itself
+stores them in; the server views them as columns again (:func:`columns_of_frames`) before
+``add_batch``.
+
 **Pieces.** Ray copies a call argument of at most 100 KiB (its ``max_direct_call_object_size``)
 into the call itself, and puts a larger one into the object store, at a fixed cost per object
 several times that of a call. So the frames are split into pieces of at most
@@ -38,6 +43,30 @@ def _row_bytes(values: np.ndarray) -> np.ndarray:
     """``values`` as a (rows, bytes) uint8 view (a copy only when not contiguous)."""
     values = np.ascontiguousarray(values)
     return values.reshape(len(values), -1).view(np.uint8)
+
+
+def frames_of_columns(columns: dict[str, np.ndarray], spec: dict[str, tuple[tuple[int, ...], np.dtype]]) -> np.ndarray:
+    """Checked dict observations (``spec``'s keys, ``(rows, *shape)`` of its dtypes) as one
+    ``(rows, row bytes)`` uint8 array: the columns' bytes side by side. O(rows * row bytes)."""
+    rows = len(next(iter(columns.values())))
+    return np.concatenate(
+        [
+            np.ascontiguousarray(columns[name], dtype=dtype).reshape(rows, -1).view(np.uint8)
+            for name, (_, dtype) in spec.items()
+        ],
+        axis=1,
+    )
+
+
+def columns_of_frames(frames: np.ndarray, spec: dict[str, tuple[tuple[int, ...], np.dtype]]) -> dict[str, np.ndarray]:
+    """The columns :func:`frames_of_columns` put side by side, as views of ``frames``. O(columns)."""
+    columns, offset = {}, 0
+    for name, (shape, dtype) in spec.items():
+        width = int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+        column = np.ascontiguousarray(frames[:, offset : offset + width])
+        columns[name] = column.view(dtype).reshape(len(frames), *shape)
+        offset += width
+    return columns
 
 
 def pack(chunk: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:

@@ -220,6 +220,7 @@ class Writer:
         self._validator = rc.make_buffer(
             "uer", capacity=max(64, 2 * self._num_envs), num_envs=self._num_envs, track_states=False, **storage
         )
+        self._obs_spec = self._validator.obs_spec  # dict observations: sent as frames (wire)
         self._obs_dtype = self._validator.obs_dtype
         self._action_dtype = self._validator.action_dtype
         self._envs = [_EnvRows() for _ in range(self._num_envs)]
@@ -264,10 +265,10 @@ class Writer:
         )
         self._check_episodes([(self._next_env, np.array([bool(terminated) or bool(truncated)]))])
         block = {
-            "obs": np.array(obs, dtype=self._obs_dtype)[None],
+            "obs": self._frames(obs, one_row=True),
             "action": np.array(action, dtype=self._action_dtype)[None],
             "reward": np.array([float(reward)]),
-            "next_obs": np.array(next_obs, dtype=self._obs_dtype)[None],
+            "next_obs": self._frames(next_obs, one_row=True),
             "terminated": np.array([bool(terminated)]),
             "truncated": np.array([bool(truncated)]),
             "priority": priorities,
@@ -299,10 +300,10 @@ class Writer:
         )
         rows = len(np.asarray(reward))
         arrays = {
-            "obs": np.asarray(obs, dtype=self._obs_dtype),
+            "obs": self._frames(obs),
             "action": np.asarray(action, dtype=self._action_dtype),
             "reward": np.asarray(reward, dtype=np.float64),
-            "next_obs": np.asarray(next_obs, dtype=self._obs_dtype),
+            "next_obs": self._frames(next_obs),
             "terminated": np.asarray(terminated, dtype=bool),
             "truncated": np.zeros(rows, bool) if truncated is None else np.asarray(truncated, dtype=bool),
             "priority": priorities if rows else priorities[:0],
@@ -318,6 +319,16 @@ class Writer:
                 self._envs[env].append({k: v[picked] for k, v in arrays.items()}, self._n_step > 1)
         self._next_env = (first + rows) % envs
         self._maybe_send()
+
+    def _frames(self, obs: Any, one_row: bool = False) -> np.ndarray:
+        """Checked observations as the chunk holds them: the array (a new one), or for dict
+        observations their columns side by side (wire.frames_of_columns)."""
+        if self._obs_spec is None:
+            return np.array(obs, dtype=self._obs_dtype)[None] if one_row else np.asarray(obs, dtype=self._obs_dtype)
+        columns = {name: np.asarray(_plain(obs[name])) for name in self._obs_spec}
+        if one_row:
+            columns = {name: column[None] for name, column in columns.items()}
+        return wire.frames_of_columns(columns, self._obs_spec)
 
     def _check_episodes(self, ends_by_env: list[tuple[int, np.ndarray]]) -> None:
         """With n_step > 1 a chunk holds whole episodes, so an episode longer than the largest
