@@ -78,7 +78,7 @@ def fill(prepared, sampler, seed):
 
 study.fill_buffer = fill
 for mode in ("mean", "sum", "max"):
-    study.SAMPLERS[f"emu-{mode}"] = ("usr", {})
+    study.STUDY_SAMPLERS[f"emu-{mode}"] = ("usr", {})
 
 env = sys.argv[1]
 seed = int(sys.argv[2]) if len(sys.argv) > 2 else 0

@@ -7,7 +7,6 @@ import pytest
 import replaycore as rc
 from replaycore._extension import _core
 from replaycore.buffers.registry import options_of
-from replaycore.study.experiments.summary import BUFFER_ORDER
 from paths import ROOT
 
 README = ROOT / "README.md"
@@ -23,10 +22,6 @@ def test_the_classes_the_buffer_layer_knows_are_the_table_rows_in_order():
     from replaycore.buffers.base import _buffer_classes
 
     assert _buffer_classes() == [row.cls for row in rc.SAMPLERS]
-
-
-def test_the_summary_order_is_the_table_order():
-    assert BUFFER_ORDER == tuple(rc.BUFFERS)
 
 
 def test_the_sb3_buffers_follow_the_table():

@@ -11,7 +11,7 @@ from replaycore.study.analysis import cli
 from replaycore.study.analysis.empirical_mdp import EmpiricalMDP
 from replaycore.study.analysis.experience import collect_random_experience
 from replaycore.study.analysis.qlearning import TabularQLearner
-from replaycore.study.analysis.study import SAMPLERS, StudyConfig, study_env
+from replaycore.study.analysis.study import STUDY_SAMPLERS, StudyConfig, study_env
 from replaycore.study.envs import make_env
 
 
@@ -86,7 +86,7 @@ def test_image_and_symbolic_observations_give_the_same_state_partition():
 @pytest.fixture(scope="module")
 def umaze_study():
     config = StudyConfig(transitions=4000, batches=600, seed=1, evaluations=6)
-    return study_env("umaze", list(SAMPLERS), config)
+    return study_env("umaze", list(STUDY_SAMPLERS), config)
 
 
 def test_umaze_study_orders_state_entropy_as_designed(umaze_study):
@@ -210,13 +210,13 @@ def test_aggregate_combines_runs(tmp_path):
 
 
 def test_the_replaycore_command_line_has_analyze():
-    from replaycore.study.analysis.study import SAMPLERS
+    from replaycore.study.analysis.study import STUDY_SAMPLERS
     from replaycore.study.cli import build_parser
 
     args = build_parser().parse_args(["analyze", "--transitions", "10", "--out", "somewhere"])
     assert args.run is cli.run and args.transitions == 10 and str(args.out) == "somewhere"
     assert args.env == ["umaze", "lava-easy", "breakout"]
-    assert args.samplers == list(SAMPLERS)  # every sampler (tested below: the buffers and the variants)
+    assert args.samplers == list(STUDY_SAMPLERS)  # every sampler (tested below: the buffers and the variants)
     # The earlier spellings: --env with names apart, --samplers, and ter-mix for the library's TER.
     earlier = build_parser().parse_args(["analyze", "--env", "umaze", "breakout", "--samplers", "ter-mix,uer"])
     assert (earlier.env, earlier.samplers) == (["umaze", "breakout"], ["ter", "uer"])
@@ -227,13 +227,13 @@ def test_the_study_and_its_command_share_one_vocabulary_and_one_set_of_defaults(
     import dataclasses
 
     import replaycore as rc
-    from replaycore.study.analysis.study import SAMPLERS, VARIANTS, StudyConfig
+    from replaycore.study.analysis.study import STUDY_SAMPLERS, VARIANTS, StudyConfig
     from replaycore.buffers.options import DEFAULTS
     from replaycore.study.cli import build_parser
 
     # Every library buffer under its own name with its defaults; variants have names of their own.
-    assert {name: SAMPLERS[name] for name in rc.BUFFERS} == {name: (name, {}) for name in rc.BUFFERS}
-    assert set(SAMPLERS) == set(rc.BUFFERS) | set(VARIANTS)
+    assert {name: STUDY_SAMPLERS[name] for name in rc.BUFFERS} == {name: (name, {}) for name in rc.BUFFERS}
+    assert set(STUDY_SAMPLERS) == set(rc.BUFFERS) | set(VARIANTS)
     assert VARIANTS["ter-search"] == ("ter", {"mix_ratio": 0.0, "max_predecessors": 3})
     args = build_parser().parse_args(["analyze"])
     for field in dataclasses.fields(StudyConfig):

@@ -33,14 +33,16 @@ DESCRIPTION = (
 
 
 def _samplers(text: str) -> list[str]:
-    from replaycore.study.analysis.study import SAMPLERS, sampler_name
+    from replaycore.study.analysis.study import STUDY_SAMPLERS, sampler_name
 
     try:
         names = [sampler_name(name.strip().lower()) for name in text.split(",") if name.strip()]
     except ValueError:
         names = []
     if not names:
-        raise argparse.ArgumentTypeError(f"expected a comma-separated subset of {','.join(SAMPLERS)}, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected a comma-separated subset of {','.join(STUDY_SAMPLERS)}, got {text!r}"
+        )
     return list(dict.fromkeys(names))
 
 
@@ -57,7 +59,7 @@ class _EnvNames(argparse.Action):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from replaycore.study.analysis.study import SAMPLERS, VARIANTS, StudyConfig
+    from replaycore.study.analysis.study import STUDY_SAMPLERS, VARIANTS, StudyConfig
 
     defaults = StudyConfig()  # the study's defaults live there
     parser.add_argument(
@@ -75,8 +77,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--samplers",
         dest="samplers",
         type=_samplers,
-        default=list(SAMPLERS),
-        help=f"comma-separated samplers (default: {','.join(SAMPLERS)}): every buffer with its defaults, and "
+        default=list(STUDY_SAMPLERS),
+        help=f"comma-separated samplers (default: {','.join(STUDY_SAMPLERS)}): every buffer with its defaults, and "
         + "; ".join(f"{name} = {buffer} with {options}" for name, (buffer, options) in VARIANTS.items()),
     )
     counts = (

@@ -39,16 +39,17 @@ from replaycore.buffers.options import DEFAULTS
 from replaycore.buffers.priorities import BetaSchedule
 from replaycore.study.observation_modes import check_observation
 
-# The study's samplers: sampler name -> (buffer name, options). Every buffer of the library's
+# The study's samplers (not the library's table, replaycore.SAMPLERS): sampler name -> (buffer
+# name, options). Every buffer of the library's
 # table with its defaults, under its short name ("ter": half of each batch from PER, one
 # predecessor per expanded node, as in the TER code's PER-mixed config maxp_1_rs.gin), and one
 # variant after its buffer: "ter-search", TER's search alone (mix_ratio 0) with 3 predecessors
 # per expanded node, as in the TER code's pure-TER config (rs.gin).
 VARIANTS: dict[str, tuple[str, dict]] = {"ter-search": ("ter", {"mix_ratio": 0.0, "max_predecessors": 3})}
-SAMPLERS: dict[str, tuple[str, dict]] = {}
+STUDY_SAMPLERS: dict[str, tuple[str, dict]] = {}
 for _row in rc.SAMPLERS:
-    SAMPLERS[_row.name] = (_row.name, {})
-    SAMPLERS.update({name: variant for name, variant in VARIANTS.items() if variant[0] == _row.name})
+    STUDY_SAMPLERS[_row.name] = (_row.name, {})
+    STUDY_SAMPLERS.update({name: variant for name, variant in VARIANTS.items() if variant[0] == _row.name})
 # Earlier names, still accepted: "ter-mix" was the library's TER.
 ALIASES: dict[str, str] = {"ter-mix": "ter"}
 
@@ -56,8 +57,8 @@ ALIASES: dict[str, str] = {"ter-mix": "ter"}
 def sampler_name(name: str) -> str:
     """The study's name of a sampler given by name or alias; ValueError naming the known ones otherwise."""
     name = ALIASES.get(name, name)
-    if name not in SAMPLERS:
-        raise ValueError(f"sampler: expected one of {', '.join(SAMPLERS)}, got {name!r}")
+    if name not in STUDY_SAMPLERS:
+        raise ValueError(f"sampler: expected one of {', '.join(STUDY_SAMPLERS)}, got {name!r}")
     return name
 
 
@@ -194,7 +195,7 @@ def prepare_env(name: str, config: StudyConfig, progress: Progress | None = None
 
 def fill_buffer(prepared: PreparedEnv, sampler: str, seed: int) -> rc.ReplayBuffer:
     """A fresh buffer of ``sampler`` holding the whole data set, oldest first."""
-    buffer_name, options = SAMPLERS[sampler_name(sampler)]
+    buffer_name, options = STUDY_SAMPLERS[sampler_name(sampler)]
     exp = prepared.experience
     buffer = rc.make_buffer(
         buffer_name,

@@ -17,11 +17,9 @@ import warnings
 from pathlib import Path
 from typing import Iterator
 
-from replaycore.buffers import BUFFERS
+from replaycore.buffers.registry import NAMES
 from replaycore.study.cli_arguments import csv_list, positive_int, requires_extra, unknown_env_message
 from replaycore.study.env_names import ENV_CHOICES
-
-BUFFER_NAMES = tuple(BUFFERS)
 
 
 def _seeds(text: str) -> list[int]:
@@ -86,7 +84,7 @@ def register(subparsers) -> None:
         "to --out; running it again on the same --out resumes or skips.",
     )
     train.add_argument("--env", required=True, help=f"environment: {ENV_CHOICES}")
-    train.add_argument("--buffer", required=True, choices=BUFFER_NAMES, help="replay buffer")
+    train.add_argument("--buffer", required=True, choices=NAMES, help="replay buffer")
     train.add_argument("--seed", type=int, default=0, help="seed of every random source (default: 0)")
     _add_run_options(train)
     train.add_argument("--tensorboard", action="store_true", help="also log to OUT/tensorboard")
@@ -113,8 +111,8 @@ def register(subparsers) -> None:
     sweep.add_argument(
         "--buffers",
         type=csv_list,
-        default=list(BUFFER_NAMES),
-        help=f"comma-separated buffers (default: {','.join(BUFFER_NAMES)})",
+        default=list(NAMES),
+        help=f"comma-separated buffers (default: {','.join(NAMES)})",
     )
     sweep.add_argument(
         "--seeds", type=_seeds, default=[0, 1, 2], help="a count (3: seeds 0,1,2) or a list (default: 3)"
@@ -266,9 +264,9 @@ def add_threshold(parser: argparse.ArgumentParser, halfway: bool = False) -> Non
 
 
 def _check_buffers(names: list[str]) -> None:
-    unknown = [n for n in names if n not in BUFFER_NAMES]
+    unknown = [n for n in names if n not in NAMES]
     if unknown:
-        raise SystemExit(f"unknown buffer(s) {unknown}; expected some of {', '.join(BUFFER_NAMES)}")
+        raise SystemExit(f"unknown buffer(s) {unknown}; expected some of {', '.join(NAMES)}")
 
 
 def run_train(args: argparse.Namespace) -> int:

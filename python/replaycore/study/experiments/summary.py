@@ -11,10 +11,9 @@ from typing import Sequence
 
 import numpy as np
 
-from replaycore.buffers.registry import BUFFERS
+from replaycore.buffers.registry import NAMES
 from replaycore.study.experiments.results import SeedBand
 
-BUFFER_ORDER = tuple(BUFFERS)  # the registry's rows, in order
 # "Late return": a curve averaged over its last this many evaluations (less noisy than the last).
 LAST_EVALUATIONS = 5
 
@@ -81,7 +80,7 @@ def summarize(bands: Sequence[SeedBand], threshold: float | None = None) -> list
 
 
 def _buffer_rank(name: str) -> tuple[int, str]:
-    return (BUFFER_ORDER.index(name) if name in BUFFER_ORDER else len(BUFFER_ORDER), name)
+    return (NAMES.index(name) if name in NAMES else len(NAMES), name)
 
 
 def write_csv(rows: Sequence[SummaryRow], path: Path) -> None:
