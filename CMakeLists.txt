@@ -31,6 +31,7 @@ add_library(replaycore_core STATIC
   cpp/replaycore/exact_hash.cpp
   cpp/replaycore/frame_layout.cpp
   cpp/replaycore/goal_draws.cpp
+  cpp/replaycore/sequence_draws.cpp
   cpp/replaycore/inline_layout.cpp
   cpp/replaycore/key_index.cpp
   cpp/replaycore/n_step.cpp

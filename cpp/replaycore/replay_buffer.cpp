@@ -153,6 +153,71 @@ void ReplayBuffer::sample_with_goals(int64_t count, const SampleOutput& out, Goa
   }
 }
 
+namespace {
+// `base` + `offset` elements, or null for a null output.
+template <typename T>
+T* row_at(T* base, int64_t offset) {
+  return base ? base + offset : nullptr;
+}
+template <typename T>
+void zero_rows(T* base, int64_t from, int64_t to, int64_t width) {
+  if (base) std::fill(base + from * width, base + to * width, T{});
+}
+}  // namespace
+
+void ReplayBuffer::sample_sequences(int64_t count, int64_t length, int64_t burn_in, const SequenceOutput& out) {
+  if (count <= 0) throw std::invalid_argument("batch_size: expected a positive integer, got " + std::to_string(count));
+  if (length < 1) throw std::invalid_argument("length: expected an integer >= 1, got " + std::to_string(length));
+  if (burn_in < 0) throw std::invalid_argument("burn_in: expected an integer >= 0, got " + std::to_string(burn_in));
+  if (spec_.kind == SamplerKind::topological) {
+    throw std::invalid_argument(
+        "sampler: sequences are not defined for 'topological' (TER): its backward sweep orders single transitions "
+        "from terminal states, not sequence starts; use another sampler");
+  }
+  if (burn_in > config_.capacity || length > config_.capacity - burn_in) {
+    throw std::invalid_argument("length: expected burn_in + length <= capacity (" + std::to_string(config_.capacity) +
+                                "), got burn_in=" + std::to_string(burn_in) + ", length=" + std::to_string(length));
+  }
+  const int64_t steps = burn_in + length;
+  Lock lock(mutex_);
+  if (ring_.size() == 0) throw std::invalid_argument("cannot sample from an empty buffer; add transitions first");
+  const EpisodeIndex& episodes = episode_index();
+  std::vector<uint64_t> own_starts;
+  std::vector<float> own_weights;
+  uint64_t* starts = out.starts;
+  float* weights = out.weights;
+  if (!starts) {
+    own_starts.resize(static_cast<size_t>(count));
+    starts = own_starts.data();
+  }
+  if (!weights) {
+    own_weights.resize(static_cast<size_t>(count));
+    weights = own_weights.data();
+  }
+  sampler_->draw(DrawInputs{ring_, rng_, states_.get(), config_.beta}, count, starts, weights);
+  sequence_steps_.resize(static_cast<size_t>(count * steps));
+  sequence_valid_.resize(static_cast<size_t>(count));
+  sequence_windows(ring_, episodes, count, steps, starts, sequence_steps_.data(), out.mask, sequence_valid_.data());
+  const int64_t frame = frame_bytes_;
+  const int64_t action = ring_.action_bytes();
+  for (int64_t row = 0; row < count; ++row) {
+    const int64_t at = row * steps;
+    const int64_t valid = sequence_valid_[static_cast<size_t>(row)];
+    ring_.gather(sequence_steps_.data() + at, valid, row_at(out.obs, at * frame), row_at(out.next_obs, at * frame),
+                 row_at(out.actions, at * action), row_at(out.rewards, at), row_at(out.terminated, at),
+                 row_at(out.truncated, at));
+    // The masked steps: zeros.
+    zero_rows(out.obs, at + valid, at + steps, frame);
+    zero_rows(out.next_obs, at + valid, at + steps, frame);
+    zero_rows(out.actions, at + valid, at + steps, action);
+    zero_rows(out.rewards, at + valid, at + steps, 1);
+    zero_rows(out.terminated, at + valid, at + steps, 1);
+    zero_rows(out.truncated, at + valid, at + steps, 1);
+    for (int64_t k = 0; k < valid; ++k)
+      ring_.count_replay(ring_.live_slot(sequence_steps_[static_cast<size_t>(at + k)]));
+  }
+}
+
 void ReplayBuffer::episodes(int64_t count, const uint64_t* indices, uint64_t* first, uint64_t* last, bool* finished) {
   Lock lock(mutex_);
   check_live(count, indices);

@@ -23,6 +23,7 @@
 #include "replay_config.hpp"
 #include "rng.hpp"
 #include "samplers.hpp"
+#include "sequence_draws.hpp"
 #include "serialization.hpp"
 #include "state_encoder.hpp"
 #include "state_index.hpp"
@@ -42,6 +43,20 @@ struct SampleOutput {
   float* rewards = nullptr;
   bool* terminated = nullptr;
   float* discounts = nullptr;  // gamma^m: the bootstrap's discount (n_step.hpp)
+};
+
+// Caller-owned outputs of one sample_sequences() call: `count` rows of T steps each (step k of
+// row b at b * T + k); starts and weights hold `count` entries. Any pointer may be null.
+struct SequenceOutput {
+  uint64_t* starts = nullptr;
+  float* weights = nullptr;
+  bool* mask = nullptr;
+  uint8_t* obs = nullptr;
+  uint8_t* next_obs = nullptr;
+  uint8_t* actions = nullptr;  // steps of action_bytes(config)
+  float* rewards = nullptr;
+  bool* terminated = nullptr;
+  bool* truncated = nullptr;
 };
 
 class ReplayBuffer {
@@ -78,6 +93,21 @@ class ReplayBuffer {
   // a goal index is read, not replayed. O(count * frame bytes) besides sample().
   void sample_with_goals(int64_t count, const SampleOutput& out, GoalStrategy strategy, int64_t relabel_count,
                          int64_t* goals, uint8_t* goal_next_obs);
+
+  // Draws `count` sequences of T = burn_in + length steps (sequence_draws.hpp) under one lock:
+  // the sampler draws each start exactly as it draws one transition (UER: a live transition
+  // uniformly; USR/USAR: a state, or state-action pair, uniformly, then one of its
+  // transitions; PER/PSR: by the start transition's, or state's, priority, with its importance
+  // weight), then each row holds the stored one-step fields of the start's next T steps along
+  // its stream, as far as its episode goes (mask true); steps past the episode's last index so
+  // far are zeros with mask false. n_step does not apply: the rows are stored transitions.
+  // Replay counters: each valid step's transition is counted once per row (so state and
+  // state-action counts count the states of valid steps). TER is refused (its draws order
+  // single transitions from terminal states backward; a sequence start has no meaning there).
+  // Throws std::invalid_argument before anything is drawn for count < 1, length < 1,
+  // burn_in < 0, T > capacity, TER or an empty buffer. Builds the episode index on its first
+  // call (O(size)), then O(count * T * frame bytes), plus the draw's O(count log n).
+  void sample_sequences(int64_t count, int64_t length, int64_t burn_in, const SequenceOutput& out);
 
   // The episode of each live index (episode_index.hpp): its first live index, its last index
   // so far and whether it has ended (any output may be null). Throws for an index not live.
@@ -169,6 +199,8 @@ class ReplayBuffer {
   std::unique_ptr<EpisodeIndex> episodes_;
   std::vector<int64_t> goal_rows_scratch_;
   std::vector<uint64_t> goal_read_scratch_;
+  std::vector<uint64_t> sequence_steps_;  // each row's T step indices
+  std::vector<int64_t> sequence_valid_;   // each row's valid steps
 
   std::vector<uint64_t> key_scratch_;
   std::vector<uint64_t> next_key_scratch_;
