@@ -319,6 +319,85 @@ class PyReplay {
     return py::make_tuple(batch, goals, columns_.split(goal_frames.data(), rows));
   }
 
+  // Sequences (ReplayBuffer::sample_sequences): (obs, action, reward, next_obs, terminated,
+  // truncated, mask, weight, start), each per-step field (batch_size, burn_in + length, ...),
+  // weight and start (batch_size,); dict observations come back as dicts of such arrays.
+  py::tuple sample_sequences(py::handle batch_size_value, py::handle length_value, py::handle burn_in_value) {
+    constexpr int64_t kMaxBatch = int64_t{1} << 24;
+    constexpr int64_t kMaxSteps = int64_t{1} << 26;  // batch_size * (burn_in + length): a typo allocates nothing
+    const int64_t batch_size = integer_scalar(batch_size_value, "batch_size", 1, kMaxBatch);
+    constexpr int64_t kAny = std::numeric_limits<int64_t>::max();
+    const int64_t length = integer_scalar(length_value, "length", 1, kAny);
+    const int64_t burn_in = integer_scalar(burn_in_value, "burn_in", 0, kAny);
+    const int64_t capacity = core_->capacity();
+    if (burn_in > capacity || length > capacity - burn_in) {  // the core's check, before the allocation
+      throw py::value_error("length: expected burn_in + length <= capacity (" + std::to_string(capacity) +
+                            "), got burn_in=" + std::to_string(burn_in) + ", length=" + std::to_string(length));
+    }
+    const int64_t steps = burn_in + length;
+    if (steps > kMaxSteps / batch_size) {
+      throw py::value_error("length: expected batch_size * (burn_in + length) <= " + std::to_string(kMaxSteps) +
+                            ", got " + std::to_string(batch_size) + " * " + std::to_string(steps));
+    }
+    const py::ssize_t rows = static_cast<py::ssize_t>(batch_size);
+    const py::ssize_t width = static_cast<py::ssize_t>(steps);
+    const py::ssize_t cells = rows * width;
+    const size_t frame_bytes = static_cast<size_t>(core_->frame_bytes());
+    std::vector<uint8_t> obs(static_cast<size_t>(cells) * frame_bytes);
+    std::vector<uint8_t> next_obs(obs.size());
+    Shape action_dims{rows, width};
+    action_dims.insert(action_dims.end(), action_shape_.begin(), action_shape_.end());
+    py::array actions(numpy_dtype(action_dtype_), action_dims);
+    py::array_t<float> rewards({rows, width});
+    py::array_t<bool> terminated({rows, width});
+    py::array_t<bool> truncated({rows, width});
+    py::array_t<bool> mask({rows, width});
+    py::array_t<float> weights(rows);
+    py::array_t<int64_t> starts(rows);
+    SequenceOutput out;
+    out.starts = reinterpret_cast<uint64_t*>(starts.mutable_data());
+    out.weights = weights.mutable_data();
+    out.mask = mask.mutable_data();
+    out.obs = obs.data();
+    out.next_obs = next_obs.data();
+    out.actions = static_cast<uint8_t*>(actions.mutable_data());
+    out.rewards = rewards.mutable_data();
+    out.terminated = terminated.mutable_data();
+    out.truncated = truncated.mutable_data();
+    {
+      py::gil_scoped_release release;
+      core_->sample_sequences(batch_size, length, burn_in, out);
+    }
+    py::object o;
+    py::object n;
+    if (columns_.empty()) {
+      Shape frame_shape{rows, width};
+      frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());
+      py::array obs_array(numpy_dtype(dtype_), frame_shape);
+      py::array next_array(numpy_dtype(dtype_), frame_shape);
+      std::memcpy(obs_array.mutable_data(), obs.data(), obs.size());
+      std::memcpy(next_array.mutable_data(), next_obs.data(), next_obs.size());
+      o = obs_array;
+      n = next_array;
+    } else {
+      o = sequence_columns(columns_.split(obs.data(), cells), rows, width);
+      n = sequence_columns(columns_.split(next_obs.data(), cells), rows, width);
+    }
+    return py::make_tuple(o, actions, rewards, n, terminated, truncated, mask, weights, starts);
+  }
+
+  // Each column of `flat` ((rows * width, ...) arrays) as (rows, width, ...).
+  static py::dict sequence_columns(const py::dict& flat, py::ssize_t rows, py::ssize_t width) {
+    py::dict out;
+    for (const auto& [name, value] : flat) {
+      const auto column = py::reinterpret_borrow<py::array>(value);
+      Shape shape{rows, width};
+      for (py::ssize_t axis = 1; axis < column.ndim(); ++axis) shape.push_back(column.shape(axis));
+      out[name] = column.attr("reshape")(py::tuple(py::cast(shape)));
+    }
+    return out;
+  }
+
   // The episodes of live indices: (first live index, last index so far, finished).
   py::tuple episodes(py::handle index) {
     const auto indices = index_column(index, "index");
@@ -610,6 +689,8 @@ void bind_replay_buffer(py::module_& m) {
       .def("sample", &PyReplay::sample, py::arg("batch_size"))
       .def("sample_with_goals", &PyReplay::sample_with_goals, py::arg("batch_size"), py::arg("strategy"),
            py::arg("relabel_count"), py::arg("achieved_key") = py::none(), py::arg("desired_key") = py::none())
+      .def("sample_sequences", &PyReplay::sample_sequences, py::arg("batch_size"), py::arg("length"),
+           py::arg("burn_in") = 0)
       .def("episodes", &PyReplay::episodes, py::arg("index"))
       .def("truncate_episodes", [](PyReplay& self) { return self.core().truncate_episodes(); })
       .def("update_priorities", &PyReplay::update_priorities, py::arg("index"), py::arg("td_error"))

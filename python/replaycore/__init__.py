@@ -6,7 +6,7 @@ Distributions" (one row each in ``replaycore.SAMPLERS``).
 from importlib.metadata import PackageNotFoundError, version
 
 from replaycore import _moved
-from replaycore.batch import Batch, Transitions
+from replaycore.batch import Batch, SequenceBatch, Transitions
 from replaycore.buffers import BUFFERS, SAMPLERS, BetaSchedule, Priorities, ReplayBuffer, load, make_buffer
 
 # BEGIN GENERATED: imports (scripts/generate.py, one class per row of SAMPLERS)
@@ -41,6 +41,7 @@ __all__ = [
     "HindsightSampler",
     "RandomProjection",
     "ReplayBuffer",
+    "SequenceBatch",
     "StateEncoder",
     "Transitions",
     "VectorEnvAdder",

@@ -45,3 +45,30 @@ class Transitions(NamedTuple):
     next_obs: Observations
     terminated: np.ndarray
     truncated: np.ndarray
+
+
+class SequenceBatch(NamedTuple):
+    """Sampled sequences (``buffer.sample_sequences``): ``B`` rows of ``T = burn_in + length`` steps.
+
+    Every per-step field has shape ``(B, T, ...)``: ``obs`` and ``next_obs`` ``(B, T, *obs_shape)``
+    (dicts of such arrays for dict observations), ``action`` ``(B, T, *action_shape)``,
+    ``reward`` float32, ``terminated`` and ``truncated`` bool, each the stored one-step value of
+    that step (``n_step`` does not apply). Step 0 of row ``b`` is the transition ``start[b]``;
+    step ``k`` is the same env's ``k``-th next transition. ``mask`` (bool ``(B, T)``) is true
+    for the steps inside the start's episode as stored so far; a sequence stops at its
+    episode's last step (``terminated`` or ``truncated`` set there: the bootstrap's meaning is
+    unchanged) or at the env's newest transition, and the steps after it are zeros with
+    ``mask`` false. ``mask[:, 0]`` is always true. ``weight`` (float32 ``(B,)``) is the
+    sampler's importance weight of each start (1.0 where it has none); ``start`` (int64
+    ``(B,)``) the starts' indices.
+    """
+
+    obs: Observations
+    action: np.ndarray
+    reward: np.ndarray
+    next_obs: Observations
+    terminated: np.ndarray
+    truncated: np.ndarray
+    mask: np.ndarray
+    weight: np.ndarray
+    start: np.ndarray

@@ -23,12 +23,12 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 import numpy as np
 
 from replaycore._extras import require
-from replaycore.batch import Batch
+from replaycore.batch import Batch, SequenceBatch
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     import torch
 
-__all__ = ["TorchBatch", "batch_to_torch", "resolve_device", "sample_torch", "to_tensor"]
+__all__ = ["TorchBatch", "batch_to_torch", "sequences_to_torch", "resolve_device", "sample_torch", "to_tensor"]
 
 
 class TorchBatch(NamedTuple):
@@ -140,6 +140,22 @@ def batch_to_torch(batch: Batch, device: Any = None, *, pin_memory: bool | None 
         index=batch.index,
         discount=None if batch.discount is None else _to_tensor(torch, batch.discount, target, pin_memory),
     )
+
+
+def sequences_to_torch(batch: SequenceBatch, device: Any = None, *, pin_memory: bool | None = None) -> SequenceBatch:
+    """Every array of sampled sequences but ``start`` as a tensor on ``device`` (default: the CPU),
+    in a :class:`~replaycore.SequenceBatch` of the same shapes and dtypes."""
+    if not isinstance(batch, SequenceBatch):
+        raise TypeError(f"batch: expected a replaycore.SequenceBatch, got {type(batch).__name__}")
+    torch, target = _import_torch(), resolve_device(device)
+
+    def convert(value: Any) -> Any:  # one array, or a dict of one per column
+        if isinstance(value, dict):
+            return {name: _to_tensor(torch, column, target, pin_memory) for name, column in value.items()}
+        return _to_tensor(torch, value, target, pin_memory)
+
+    fields = {name: convert(value) for name, value in batch._asdict().items() if name != "start"}
+    return SequenceBatch(**fields, start=batch.start)
 
 
 def sample_torch(

@@ -13,11 +13,13 @@ from numpy.typing import ArrayLike
 
 from replaycore import _validation as check
 from replaycore._extension import _core
-from replaycore.batch import Batch, Transitions
+from replaycore.batch import Batch, SequenceBatch, Transitions
 from replaycore.buffers.options import OPTIONS, STORAGE_DEFAULTS, options_read_by
 from replaycore.buffers.priorities import Priorities
 from replaycore.encoders import RandomProjection, StateEncoder
-from replaycore.torch_output import TorchBatch, batch_to_torch, resolve_device  # import torch only when used
+
+# import torch only when used
+from replaycore.torch_output import TorchBatch, batch_to_torch, resolve_device, sequences_to_torch
 
 # The core builds sample()'s Batch itself: no Python-level constructor call per sample.
 _core._register_batch_type(Batch)
@@ -287,6 +289,34 @@ class ReplayBuffer:
         target = None if device is None else resolve_device(device)  # checked before the RNG moves
         batch = cast(Batch, self._core.sample(batch_size))  # a Batch, built by the core (registered above)
         return batch if target is None else batch_to_torch(batch, target)
+
+    def sample_sequences(self, batch_size: int, length: int, burn_in: int = 0, device: Any = None) -> SequenceBatch:
+        """Draws ``batch_size`` sequences of ``burn_in + length`` consecutive steps of one env, for
+        recurrent agents (R2D2's burn-in steps first, then the ``length`` trained on).
+
+        The buffer's sampler draws each sequence's first step as it draws one transition: UER
+        uniformly over live transitions, USR (USAR) a state (state-action pair) uniformly and
+        then one of its transitions, PER and PSR by the first transition's (its state's)
+        priority, with its importance weight in ``weight``. TER refuses (ValueError): its
+        backward sweep orders single transitions, not sequence starts. A sequence never crosses
+        an episode boundary: it stops at its episode's last step or at the env's newest
+        transition, and the rest of its row is zeros with ``mask`` false
+        (:class:`~replaycore.SequenceBatch`). Every step of a sequence up to its mask is live.
+
+        Each valid step counts as one replay of its transition (:meth:`replay_counts`).
+        ``n_step`` does not apply: the steps are the stored transitions; compute multi-step
+        targets along the sequence. ``update_priorities`` takes ``start`` to set the starts'
+        priorities.
+
+        ``batch_size`` and ``length`` are integers >= 1, ``burn_in`` an integer >= 0, with
+        ``burn_in + length <= capacity``; anything else, or an empty buffer, raises TypeError or
+        ValueError naming the argument before anything is drawn. With ``device``, the arrays
+        but ``start`` come back as torch tensors on it
+        (:func:`replaycore.torch_output.sequences_to_torch`).
+        """
+        target = None if device is None else resolve_device(device)  # checked before the RNG moves
+        sequences = SequenceBatch(*self._core.sample_sequences(batch_size, length, burn_in))
+        return sequences if target is None else sequences_to_torch(sequences, target)
 
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
         """Sets ``p_i = |td_error_i| + eps`` for the sampled ``index`` (``priorities.update``).
