@@ -83,6 +83,19 @@ class ReferenceModel:
             self.by_id(i).priority = p
             self.max_priority = max(self.max_priority, p)
 
+    def sequence(self, start, steps, num_envs=1):
+        """The ids of the sequence of up to ``steps`` steps from live ``start``: the same env's
+        next transitions (ids ``start + k * num_envs``), stopping after the episode's last one
+        (terminated or truncated) and at the newest transition added."""
+        ids = [start]
+        while len(ids) < steps:
+            last = self.by_id(ids[-1])
+            following = ids[-1] + num_envs
+            if last.terminated or last.truncated or following >= self.total:
+                break
+            ids.append(following)
+        return ids
+
     # Derived views.
     def states(self):
         return {t.state for t in self.live}
