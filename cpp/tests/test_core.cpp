@@ -23,6 +23,7 @@
 #include "replaycore/options.hpp"
 #include "replaycore/random_projection.hpp"
 #include "replaycore/replay_buffer.hpp"
+#include "replaycore/sequence_draws.hpp"
 #include "replaycore/serialization.hpp"
 #include "replaycore/state_priority_index.hpp"
 #include "replaycore/sum_tree.hpp"
@@ -390,6 +391,47 @@ void test_episode_index_stays_exact_under_eviction() {
   }
 }
 
+// Sequence windows from every live start (two interleaved streams, random episode ends, FIFO
+// eviction mid-episode) against a brute-force walk: steps follow the start's stream while the
+// previous step ended no episode and is not its stream's newest; masked entries repeat the start.
+void test_sequence_windows_stay_in_their_episode() {
+  const int64_t capacity = 15;
+  const uint64_t streams = 2;
+  const int64_t steps = 6;
+  TransitionRing ring(capacity, 4, static_cast<int64_t>(streams));
+  EpisodeIndex kept(ring);
+  Rng rng(11);
+  const uint8_t frame[4] = {0, 0, 0, 0};
+  for (int step = 0; step < 120; ++step) {
+    if (ring.full()) kept.evict(ring);
+    const bool terminated = rng.below(7) == 0;
+    const bool truncated = !terminated && rng.below(9) == 0;
+    kept.append(ring, ring.append(frame, frame, kNoAction, 0.0f, terminated, truncated));
+    std::vector<uint64_t> starts;
+    for (uint64_t t = ring.oldest_index(); t < ring.total_added(); ++t) starts.push_back(t);
+    const int64_t count = static_cast<int64_t>(starts.size());
+    std::vector<uint64_t> window(starts.size() * steps);
+    std::unique_ptr<bool[]> mask(new bool[window.size()]);
+    std::vector<int64_t> valid(starts.size());
+    sequence_windows(ring, kept, count, steps, starts.data(), window.data(), mask.get(), valid.data());
+    for (int64_t row = 0; row < count; ++row) {
+      std::vector<uint64_t> expected{starts[row]};
+      while (static_cast<int64_t>(expected.size()) < steps) {
+        const TransitionRecord& last = ring.record_of(expected.back());
+        if (last.terminated || last.truncated || expected.back() + streams >= ring.total_added()) break;
+        expected.push_back(expected.back() + streams);
+      }
+      CHECK(valid[row] == static_cast<int64_t>(expected.size()));
+      for (int64_t k = 0; k < steps; ++k) {
+        const bool in = k < valid[row];
+        CHECK(mask[row * steps + k] == in);
+        CHECK(window[row * steps + k] == (in ? expected[k] : starts[row]));
+        CHECK(ring.is_live(window[row * steps + k]));
+      }
+    }
+  }
+}
+
 // PSR's part against a recomputation from the live transitions, through FIFO eviction over
 // many wraps and priority updates whose magnitudes swing between 1e6 and 1e-3 (the case where
 // incremental sums cancel): every state's sum stays within 1e-12 of the exact sum relative to
@@ -500,6 +542,7 @@ int main() {
   test_every_option_row_is_readable_and_its_default_in_range();
   test_n_step_windows_follow_their_stream();
   test_episode_index_stays_exact_under_eviction();
+  test_sequence_windows_stay_in_their_episode();
   test_key_index_stays_exact_under_random_churn();
   test_key_index_oldest_first_follows_a_fifo();
   test_sum_tree_prefix_search();
