@@ -342,9 +342,16 @@ class PyReplay {
     const py::ssize_t rows = static_cast<py::ssize_t>(batch_size);
     const py::ssize_t width = static_cast<py::ssize_t>(steps);
     const py::ssize_t cells = rows * width;
+    // Array observations are gathered straight into their arrays; dict observations' packed
+    // frames into scratch, then split into columns.
     const size_t frame_bytes = static_cast<size_t>(core_->frame_bytes());
-    std::vector<uint8_t> obs(static_cast<size_t>(cells) * frame_bytes);
-    std::vector<uint8_t> next_obs(obs.size());
+    Shape frame_shape{rows, width};
+    frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());
+    const Shape array_shape = columns_.empty() ? frame_shape : Shape{0};
+    py::array obs_array(numpy_dtype(dtype_), array_shape);
+    py::array next_array(numpy_dtype(dtype_), array_shape);
+    std::vector<uint8_t> packed_obs(columns_.empty() ? 0 : static_cast<size_t>(cells) * frame_bytes);
+    std::vector<uint8_t> packed_next(packed_obs.size());
     Shape action_dims{rows, width};
     action_dims.insert(action_dims.end(), action_shape_.begin(), action_shape_.end());
     py::array actions(numpy_dtype(action_dtype_), action_dims);
@@ -358,8 +365,8 @@ class PyReplay {
     out.starts = reinterpret_cast<uint64_t*>(starts.mutable_data());
     out.weights = weights.mutable_data();
     out.mask = mask.mutable_data();
-    out.obs = obs.data();
-    out.next_obs = next_obs.data();
+    out.obs = columns_.empty() ? static_cast<uint8_t*>(obs_array.mutable_data()) : packed_obs.data();
+    out.next_obs = columns_.empty() ? static_cast<uint8_t*>(next_array.mutable_data()) : packed_next.data();
     out.actions = static_cast<uint8_t*>(actions.mutable_data());
     out.rewards = rewards.mutable_data();
     out.terminated = terminated.mutable_data();
@@ -368,22 +375,12 @@ class PyReplay {
       py::gil_scoped_release release;
       core_->sample_sequences(batch_size, length, burn_in, out);
     }
-    py::object o;
-    py::object n;
     if (columns_.empty()) {
-      Shape frame_shape{rows, width};
-      frame_shape.insert(frame_shape.end(), obs_shape_.begin(), obs_shape_.end());
-      py::array obs_array(numpy_dtype(dtype_), frame_shape);
-      py::array next_array(numpy_dtype(dtype_), frame_shape);
-      std::memcpy(obs_array.mutable_data(), obs.data(), obs.size());
-      std::memcpy(next_array.mutable_data(), next_obs.data(), next_obs.size());
-      o = obs_array;
-      n = next_array;
-    } else {
-      o = sequence_columns(columns_.split(obs.data(), cells), rows, width);
-      n = sequence_columns(columns_.split(next_obs.data(), cells), rows, width);
+      return py::make_tuple(obs_array, actions, rewards, next_array, terminated, truncated, mask, weights, starts);
     }
-    return py::make_tuple(o, actions, rewards, n, terminated, truncated, mask, weights, starts);
+    return py::make_tuple(sequence_columns(columns_.split(packed_obs.data(), cells), rows, width), actions, rewards,
+                          sequence_columns(columns_.split(packed_next.data(), cells), rows, width), terminated,
+                          truncated, mask, weights, starts);
   }
 
   // Each column of `flat` ((rows * width, ...) arrays) as (rows, width, ...).

@@ -289,3 +289,17 @@ def test_an_empty_buffer_and_ter_are_refused():
     ter.add([0], 0, 0.0, [1], True)
     with pytest.raises(ValueError, match=r"^sampler: sequences are not defined for 'topological' \(TER\)"):
         ter.sample_sequences(4, 3)
+
+
+def test_device_gives_tensors_and_keeps_start_numpy():
+    torch = pytest.importorskip("torch")
+    buffer = rc.UniformReplay(20, obs_spec=SPEC, seed=1)
+    for t in range(12):
+        obs = {"observation": np.full(4, t, np.float32), "goal": np.zeros(2, np.uint8)}
+        buffer.add(obs, 0, 1.0, obs, t % 5 == 4)
+    sequences = buffer.sample_sequences(3, 4, device="cpu")
+    assert isinstance(sequences, rc.SequenceBatch) and isinstance(sequences.start, np.ndarray)
+    assert isinstance(sequences.obs["observation"], torch.Tensor) and sequences.mask.dtype == torch.bool
+    assert tuple(sequences.obs["observation"].shape) == (3, 4, 4)
+    with pytest.raises(ValueError, match="device="):
+        buffer.sample_sequences(3, 4, device="nonsense")
