@@ -303,3 +303,56 @@ def test_device_gives_tensors_and_keeps_start_numpy():
     assert tuple(sequences.obs["observation"].shape) == (3, 4, 4)
     with pytest.raises(ValueError, match="device="):
         buffer.sample_sequences(3, 4, device="nonsense")
+
+
+@pytest.mark.parametrize("name", ["per", "psr"])
+def test_sequence_priorities_are_r2d2s_mix_of_max_and_mean(name):
+    buffer = rc.BUFFERS[name](60, 1, np.float32, seed=4)
+    for t in range(60):
+        buffer.add([t % 7], 0, 0.0, [t % 7], t % 13 == 12)
+    rng = np.random.default_rng(2)
+    sequences = buffer.sample_sequences(64, 6, burn_in=2)
+    trained = sequences.mask[:, 2:]
+    _, rows = np.unique(sequences.start, return_index=True)  # distinct starts
+    rows = rows[trained[rows].any(axis=1)]  # rows whose episode goes past the burn-in
+    assert rows.size > 20
+    starts = sequences.start[rows]
+    errors = rng.normal(size=(64, 6))
+    errors[~trained] = np.nan  # ignored where masked out
+    buffer.update_sequence_priorities(starts, errors[rows], trained[rows], eta=0.9)
+    eps = buffer.priorities.eps
+    expected = [0.9 * m[v].max() + 0.1 * m[v].mean() + eps for m, v in zip(np.abs(errors[rows]), trained[rows])]
+    assert np.allclose(buffer.priorities.values(starts), expected, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "message"),
+    [
+        ({"eta": 1.5}, ValueError, "eta: expected a real number in [0, 1], got 1.5"),
+        ({"eta": "x"}, TypeError, "eta: expected a real number"),
+        ({"td_error": np.zeros(4)}, ValueError, "td_error: expected a real (batch, steps) array"),
+        ({"start": np.arange(3)}, ValueError, "start: expected shape (4,)"),
+        ({"mask": np.ones((4, 3), dtype=int)}, TypeError, "mask: expected a bool array"),
+        ({"mask": np.zeros((4, 3), dtype=bool)}, ValueError, "mask: expected at least one true step per row, row 0"),
+        ({"start": np.array([0, 1, 2, 999])}, ValueError, "index 999 (position 3) is not a live transition"),
+    ],
+)
+def test_bad_sequence_priorities_change_nothing(kwargs, error, message):
+    buffer = rc.PrioritizedReplay(20, 1, np.float32, seed=1)
+    for t in range(20):
+        buffer.add([t], 0, 0.0, [t], False)
+    before = buffer.priorities.values(np.arange(20))
+    arguments = {"start": np.arange(4), "td_error": np.ones((4, 3)), **kwargs}
+    with pytest.raises(error) as raised:
+        buffer.update_sequence_priorities(**arguments)
+    assert str(raised.value).startswith(message)
+    assert np.array_equal(buffer.priorities.values(np.arange(20)), before)
+
+
+@pytest.mark.parametrize("name", ["per", "psr"])
+def test_a_start_given_twice_takes_its_last_rows_priority(name):
+    buffer = rc.BUFFERS[name](20, 1, np.float32, seed=1)
+    for t in range(20):
+        buffer.add([t], 0, 0.0, [t], False)
+    buffer.update_sequence_priorities([5, 5], [[1.0, 3.0], [2.0, 2.0]], eta=0.5)
+    assert buffer.priorities.values([5])[0] == pytest.approx(2.0 + buffer.priorities.eps, rel=1e-12)

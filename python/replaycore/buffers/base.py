@@ -318,6 +318,57 @@ class ReplayBuffer:
         sequences = SequenceBatch(*self._core.sample_sequences(batch_size, length, burn_in))
         return sequences if target is None else sequences_to_torch(sequences, target)
 
+    def update_sequence_priorities(
+        self, start: ArrayLike, td_error: ArrayLike, mask: ArrayLike | None = None, eta: float = 0.9
+    ) -> None:
+        """R2D2's sequence priorities (Kapturowski et al., 2019): sets the priority of each
+        sequence's start to ``eta * max_k |td_error[b, k]| + (1 - eta) * mean_k |td_error[b, k]|``
+        over the row's steps where ``mask`` is true, plus ``eps`` (as :meth:`update_priorities`).
+
+        ``start`` is :meth:`sample_sequences`' ``start`` (B,), ``td_error`` a (B, S) array of the
+        steps trained on, and ``mask`` the bool (B, S) mask of those steps (for example
+        ``sequences.mask[:, burn_in:]``; ``None``: every step). Masked-out errors are ignored,
+        even when not finite. Since a sequence is drawn by its start's priority (PER; PSR by its
+        start's state, whose priority is the mean of its transitions'), this makes sequences
+        drawn by their sequence priority. A start given twice takes its last row's. Buffers
+        without priorities check the input and change nothing. Every argument is checked (shapes,
+        ``eta`` in [0, 1], at least one valid step per row, live starts, finite errors) before
+        anything changes.
+        """
+        eta = check.real("eta", eta)
+        if not 0.0 <= eta <= 1.0:
+            raise ValueError(f"eta: expected a real number in [0, 1], got {eta}")
+        errors = np.asarray(td_error)
+        if (
+            errors.ndim != 2
+            or not np.issubdtype(errors.dtype, np.number)
+            or np.issubdtype(errors.dtype, np.complexfloating)
+        ):
+            raise ValueError(
+                f"td_error: expected a real (batch, steps) array, got shape {errors.shape} of {errors.dtype}"
+            )
+        starts = np.asarray(start)
+        if starts.shape != (errors.shape[0],):
+            raise ValueError(
+                f"start: expected shape ({errors.shape[0]},), one start per row of td_error, got {starts.shape}"
+            )
+        if mask is None:
+            valid = np.ones(errors.shape, dtype=bool)
+        else:
+            valid = np.asarray(mask)
+            if valid.dtype != np.bool_:
+                raise TypeError(f"mask: expected a bool array, got {valid.dtype}")
+            if valid.shape != errors.shape:
+                raise ValueError(f"mask: expected td_error's shape {errors.shape}, got {valid.shape}")
+        counts = valid.sum(axis=1)
+        if errors.shape[0] and not counts.all():
+            raise ValueError(f"mask: expected at least one true step per row, row {int(np.argmin(counts))} has none")
+        magnitudes = np.where(valid, np.abs(errors.astype(np.float64)), 0.0)
+        priority = eta * magnitudes.max(axis=1, initial=0.0) + (1.0 - eta) * magnitudes.sum(axis=1) / np.maximum(
+            counts, 1
+        )
+        self._core.update_priorities(starts, priority)
+
     def update_priorities(self, index: ArrayLike, td_error: ArrayLike) -> None:
         """Sets ``p_i = |td_error_i| + eps`` for the sampled ``index`` (``priorities.update``).
 
