@@ -45,6 +45,7 @@ nav:
           - Samplers: guide/samplers.md
           - State keys and encoders: guide/state-keys.md
           - Adding experience: guide/adding.md
+          - Sequences: guide/sequences.md
           - Checkpoints and threads: guide/checkpoints.md
           - Replay server (Ray): guide/server.md
           - Integrations: integrations.md
