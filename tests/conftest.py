@@ -28,6 +28,7 @@ MARKED_FILES = {
         "test_sb3_examples.py",
         "test_sb3_atari.py",
         "test_sb3_her_training.py",
+        "test_her_fetchreach.py",
         "test_soak.py",
         "test_analysis_study.py",
         "test_docs_snippets.py",
