@@ -6,8 +6,8 @@
 
 Needs the ``goals`` extra (gymnasium-robotics with mujoco). Each run trains SB3's SAC on
 ``FetchReach-v4`` (RL Zoo's FetchReach settings: learning rate 1e-3, gamma 0.95, batch 256,
-networks 64x64 with one critic, updates from step 1,000; no observation normalisation and no
-time feature) with one hindsight buffer, ``n_sampled_goal=4`` and the ``"future"`` strategy:
+networks 64x64 with one critic, updates from step 1,000, observations normalised by SB3's
+``VecNormalize``; no time feature) with one hindsight buffer, ``n_sampled_goal=4`` and the ``"future"`` strategy:
 
 * ``sb3``: SB3's ``HerReplayBuffer``;
 * ``uer``: ``replaycore.sb3.HerReplayBuffer(sampler="uer")``, uniform, as SB3's;
@@ -79,14 +79,15 @@ def buffer_settings(buffer: str, seed: int) -> tuple[type, dict]:
     return HerReplayBuffer, kwargs
 
 
-def evaluate(model, env, episodes: int) -> tuple[float, float]:
-    """Success rate and mean return of the deterministic policy over ``episodes`` seeded episodes."""
+def evaluate(model, env, normalizer, episodes: int) -> tuple[float, float]:
+    """Success rate and mean return of the deterministic policy over ``episodes`` seeded episodes,
+    its observations normalised by the training env's ``VecNormalize`` statistics."""
     successes, returns = [], []
     for episode in range(episodes):
         obs, _ = env.reset(seed=EVAL_SEED + episode)
         total, done, info = 0.0, False, {}
         while not done:
-            action, _ = model.predict(obs, deterministic=True)
+            action, _ = model.predict(normalizer.normalize_obs(obs), deterministic=True)
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             done = terminated or truncated
@@ -100,6 +101,7 @@ def run(buffer: str, seed: int, steps: int, eval_every: int, eval_episodes: int,
     import torch
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     torch.set_num_threads(1)
     curve_path = out / buffer / f"seed_{seed}.csv"
@@ -108,9 +110,10 @@ def run(buffer: str, seed: int, steps: int, eval_every: int, eval_episodes: int,
         return curve_path
     curve_path.parent.mkdir(parents=True, exist_ok=True)
     buffer_class, buffer_kwargs = buffer_settings(buffer, seed)
+    train_env = VecNormalize(DummyVecEnv([make_env]), norm_obs=True, norm_reward=False)
     model = SAC(
         "MultiInputPolicy",
-        make_env(),
+        train_env,
         buffer_size=max(steps, 1),
         replay_buffer_class=buffer_class,
         replay_buffer_kwargs=buffer_kwargs,
@@ -119,12 +122,12 @@ def run(buffer: str, seed: int, steps: int, eval_every: int, eval_episodes: int,
         **SAC_SETTINGS,
     )
     eval_env = make_env()
-    rows = [(0, *evaluate(model, eval_env, eval_episodes))]
+    rows = [(0, *evaluate(model, eval_env, train_env, eval_episodes))]
 
     class Evaluation(BaseCallback):
         def _on_step(self) -> bool:
             if self.num_timesteps % eval_every == 0:
-                rows.append((self.num_timesteps, *evaluate(model, eval_env, eval_episodes)))
+                rows.append((self.num_timesteps, *evaluate(model, eval_env, train_env, eval_episodes)))
             return True
 
     start = time.process_time()
@@ -143,6 +146,7 @@ def run(buffer: str, seed: int, steps: int, eval_every: int, eval_episodes: int,
         "eval_every": eval_every,
         "eval_episodes": eval_episodes,
         "sac": SAC_SETTINGS,
+        "normalize": "VecNormalize(norm_obs=True, norm_reward=False)",
         "her": {key: value for key, value in buffer_kwargs.items() if key != "encoder"},
         "cpu_s": round(cpu_s, 1),
     }
