@@ -189,7 +189,7 @@ def plot(out: Path, figure_path: Path, buffers=BUFFERS) -> Path:
     axis.set_ylabel("evaluation success rate")
     axis.set_ylim(-0.03, 1.03)
     axis.set_title(f"SAC + HER on {ENV_ID}: mean over seeds, range shaded")
-    axis.legend(loc="lower right", fontsize="small")
+    axis.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize="small")
     axis.grid(alpha=0.3)
     figure_path.parent.mkdir(parents=True, exist_ok=True)
     return save_figure(figure, figure_path)
