@@ -30,9 +30,16 @@ cp -r "$repo/python/replaycore" "$package/"
 rm -f "$package"/replaycore/_core*.so
 cp "$build"/_core*.so "$package/replaycore/"
 cd "$repo"
-# The ASan runtime must come first, and libstdc++ with it, since python itself is C.
-LD_PRELOAD="$(${CXX:-c++} -print-file-name=libasan.so) $(${CXX:-c++} -print-file-name=libstdc++.so)" \
-  PYTHONPATH="$package" \
+# The tests below must import this sanitized copy, not an installed replaycore (an editable
+# install's import hook takes precedence over PYTHONPATH): refuse to run otherwise.
+# (The ASan runtime must come first, and libstdc++ with it, since python itself is C.)
+PRELOAD="$(${CXX:-c++} -print-file-name=libasan.so) $(${CXX:-c++} -print-file-name=libstdc++.so)"
+LD_PRELOAD="$PRELOAD" PYTHONPATH="$package" python -c '
+import sys, replaycore._core as core
+if not core.__file__.startswith(sys.argv[1]):
+    sys.exit(f"sanitize: replaycore._core imports from {core.__file__}, not the sanitized build in {sys.argv[1]}")
+' "$package"
+LD_PRELOAD="$PRELOAD" PYTHONPATH="$package" \
   python -m pytest -q -p no:cacheprovider tests/buffers/test_api.py tests/core/test_storage.py tests/core/test_checkpoint.py \
   tests/buffers/test_topological.py tests/core/test_properties.py tests/core/test_fuzz.py tests/core/test_threads.py \
   tests/buffers/test_uniform.py tests/buffers/test_prioritized.py tests/buffers/test_uniform_state.py tests/core/test_encoders.py \
