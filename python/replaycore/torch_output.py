@@ -119,22 +119,23 @@ def _to_tensor(torch: Any, array: np.ndarray, target: torch.device, pin_memory: 
     return tensor.to(target)
 
 
+def _to_tensors(torch: Any, value: Any, device: Any, pin_memory: bool | None) -> Any:
+    """:func:`_to_tensor` of one array, or of each column of a dict of them (dict observations)."""
+    if isinstance(value, dict):
+        return {name: _to_tensor(torch, column, device, pin_memory) for name, column in value.items()}
+    return _to_tensor(torch, value, device, pin_memory)
+
+
 def batch_to_torch(batch: Batch, device: Any = None, *, pin_memory: bool | None = None) -> TorchBatch:
     """Every array of ``batch`` but ``index`` as a tensor on ``device`` (default: the CPU)."""
     if not isinstance(batch, Batch):
         raise TypeError(f"batch: expected a replaycore.Batch, got {type(batch).__name__}")
     torch, target = _import_torch(), resolve_device(device)
-
-    def observations(value: Any) -> Any:  # one array, or a dict of one per column
-        if isinstance(value, dict):
-            return {name: _to_tensor(torch, column, target, pin_memory) for name, column in value.items()}
-        return _to_tensor(torch, value, target, pin_memory)
-
     return TorchBatch(
-        obs=observations(batch.obs),
+        obs=_to_tensors(torch, batch.obs, target, pin_memory),
         action=_to_tensor(torch, batch.action, target, pin_memory),
         reward=_to_tensor(torch, batch.reward, target, pin_memory),
-        next_obs=observations(batch.next_obs),
+        next_obs=_to_tensors(torch, batch.next_obs, target, pin_memory),
         terminated=_to_tensor(torch, batch.terminated, target, pin_memory),
         weight=_to_tensor(torch, batch.weight, target, pin_memory),
         index=batch.index,
@@ -148,13 +149,11 @@ def sequences_to_torch(batch: SequenceBatch, device: Any = None, *, pin_memory: 
     if not isinstance(batch, SequenceBatch):
         raise TypeError(f"batch: expected a replaycore.SequenceBatch, got {type(batch).__name__}")
     torch, target = _import_torch(), resolve_device(device)
-
-    def convert(value: Any) -> Any:  # one array, or a dict of one per column
-        if isinstance(value, dict):
-            return {name: _to_tensor(torch, column, target, pin_memory) for name, column in value.items()}
-        return _to_tensor(torch, value, target, pin_memory)
-
-    fields = {name: convert(value) for name, value in batch._asdict().items() if name != "start"}
+    fields = {
+        name: _to_tensors(torch, value, target, pin_memory)
+        for name, value in batch._asdict().items()
+        if name != "start"
+    }
     return SequenceBatch(**fields, start=batch.start)
 
 
