@@ -20,6 +20,13 @@ namespace replaycore::bindings {
 
 namespace {
 
+// A batch size from Python, 1 to 2^24: the upper bound keeps a typo from allocating (and then
+// writing) terabytes.
+int64_t batch_size_scalar(py::handle value) {
+  constexpr int64_t kMaxBatch = int64_t{1} << 24;
+  return integer_scalar(value, "batch_size", 1, kMaxBatch);
+}
+
 SamplerKind parse_sampler(const std::string& name) {
   if (const SamplerSpec* spec = find_sampler(name)) return spec->kind;
   std::string expected;
@@ -239,16 +246,8 @@ class PyReplay {
     const py::array o = observations(obs, dtype_, obs_shape_, kAnyRows, "obs");
     const py::ssize_t rows = o.shape(0);
     const py::array n = observations(next_obs, dtype_, obs_shape_, rows, "next_obs");
-    const py::array a = actions(action, action_dtype_, action_shape_, rows, "action");
-    const auto r = finite_float32_column(reward, rows, "reward");
-    const auto d = bool_column(terminated, rows, "terminated");
-    py::array_t<bool> t;
-    if (!truncated.is_none()) t = bool_column(truncated, rows, "truncated");
-    const std::vector<uint8_t> e = extra_rows(extra, rows);
-    py::gil_scoped_release release;
-    core_->add(rows, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()),
-               static_cast<const uint8_t*>(a.data()), r.data(), d.data(), truncated.is_none() ? nullptr : t.data(),
-               e.empty() ? nullptr : e.data());
+    add_rows(rows, static_cast<const uint8_t*>(o.data()), static_cast<const uint8_t*>(n.data()), action, reward,
+             terminated, truncated, extra);
   }
 
   void add_batch_columns(py::handle obs, py::handle action, py::handle reward, py::handle next_obs,
@@ -256,6 +255,13 @@ class PyReplay {
     py::ssize_t rows = kAnyRows;
     const std::vector<uint8_t> o = columns_.pack(obs, rows, "obs");
     const std::vector<uint8_t> n = columns_.pack(next_obs, rows, "next_obs");
+    add_rows(rows, o.data(), n.data(), action, reward, terminated, truncated, extra);
+  }
+
+  // The rest of add_batch(), after the `rows` observations: the actions, rewards, flags and
+  // extra columns, checked against `rows`, then the add.
+  void add_rows(py::ssize_t rows, const uint8_t* o, const uint8_t* n, py::handle action, py::handle reward,
+                py::handle terminated, py::handle truncated, py::handle extra) {
     const py::array a = actions(action, action_dtype_, action_shape_, rows, "action");
     const auto r = finite_float32_column(reward, rows, "reward");
     const auto d = bool_column(terminated, rows, "terminated");
@@ -263,14 +269,12 @@ class PyReplay {
     if (!truncated.is_none()) t = bool_column(truncated, rows, "truncated");
     const std::vector<uint8_t> e = extra_rows(extra, rows);
     py::gil_scoped_release release;
-    core_->add(rows, o.data(), n.data(), static_cast<const uint8_t*>(a.data()), r.data(), d.data(),
+    core_->add(rows, o, n, static_cast<const uint8_t*>(a.data()), r.data(), d.data(),
                truncated.is_none() ? nullptr : t.data(), e.empty() ? nullptr : e.data());
   }
 
   py::object sample(py::handle batch_size_value) {
-    // The upper bound keeps a typo from allocating (and then writing) terabytes.
-    constexpr int64_t kMaxBatch = int64_t{1} << 24;
-    const int64_t batch_size = integer_scalar(batch_size_value, "batch_size", 1, kMaxBatch);
+    const int64_t batch_size = batch_size_scalar(batch_size_value);
     SampleOutput out;
     py::object batch = batches_.take(static_cast<py::ssize_t>(batch_size), out);
     std::vector<uint8_t> extra(static_cast<size_t>(batch_size * core_->extra_row_bytes()));
@@ -300,8 +304,7 @@ class PyReplay {
   py::tuple sample_with_goals(py::handle batch_size_value, const std::string& strategy_name,
                               py::handle relabel_count_value, const py::object& achieved_key,
                               const py::object& desired_key) {
-    constexpr int64_t kMaxBatch = int64_t{1} << 24;
-    const int64_t batch_size = integer_scalar(batch_size_value, "batch_size", 1, kMaxBatch);
+    const int64_t batch_size = batch_size_scalar(batch_size_value);
     const GoalStrategy strategy = parse_goal_strategy(strategy_name);
     const int64_t relabel_count = integer_scalar(relabel_count_value, "relabel_count", 0, batch_size);
     const bool relabel_here = !achieved_key.is_none() || !desired_key.is_none();
@@ -357,9 +360,8 @@ class PyReplay {
   // dicts of such arrays (extra None without extra columns).
   py::tuple sample_sequences(py::handle batch_size_value, py::handle length_value, py::handle burn_in_value,
                              py::handle pad_value) {
-    constexpr int64_t kMaxBatch = int64_t{1} << 24;
     constexpr int64_t kMaxSteps = int64_t{1} << 26;  // batch_size * (burn_in + length): a typo allocates nothing
-    const int64_t batch_size = integer_scalar(batch_size_value, "batch_size", 1, kMaxBatch);
+    const int64_t batch_size = batch_size_scalar(batch_size_value);
     constexpr int64_t kAny = std::numeric_limits<int64_t>::max();
     const int64_t length = integer_scalar(length_value, "length", 1, kAny);
     const int64_t burn_in = integer_scalar(burn_in_value, "burn_in", 0, kAny);

@@ -123,28 +123,36 @@ class DQNAgent(OnlineTargetNetworks):
         return UpdateResult(float(loss.item()), td_error.to(torch.float64).cpu().numpy())
 
 
+def network_inputs(env: Any, config: Any) -> tuple[tuple[int, ...], int, dict[str, Any]]:
+    """What ``env``'s spaces and a run's ``config`` fix of a Q-network, shared by the
+    feed-forward and the recurrent agent: the observation shape, the number of actions, and the
+    keyword arguments of the input layer (the config's scale, else the observation space's)."""
+    space = env.observation_space
+    layer = {
+        "input_scale": config.input_scale if config.input_scale is not None else input_scale(space),
+        "hidden_size": config.hidden_size,
+        "input_offset": input_offset(space, config.center_input),
+    }
+    return tuple(int(d) for d in space.shape), int(env.action_space.n), layer
+
+
+def learner_options(config: Any, device: Any) -> dict[str, Any]:
+    """The learner arguments a run's ``config`` fixes, shared by both agents."""
+    return {
+        "lr": config.lr,
+        "gamma": config.gamma,
+        "optimizer": config.optimizer,
+        "optimizer_options": config.optimizer_options,
+        "huber_delta": config.huber_delta,
+        "max_grad_norm": config.max_grad_norm,
+        "device": device,
+    }
+
+
 def build_agent(env: Any, config: Any, device: Any) -> DQNAgent:
     """The DQN agent a run's ``config`` (a :class:`~replaycore.study.dqn.config.TrainConfig`)
     describes, for ``env``'s observation and Discrete action spaces, on ``device``: the one
     construction the trainer, the Ape-X learner and its actors share. Seed torch first."""
-    space = env.observation_space
-    n_actions = int(env.action_space.n)
-    network = make_network(
-        config.network,
-        tuple(int(d) for d in space.shape),
-        n_actions,
-        input_scale=config.input_scale if config.input_scale is not None else input_scale(space),
-        hidden_size=config.hidden_size,
-        input_offset=input_offset(space, config.center_input),
-    )
-    return DQNAgent(
-        network,
-        n_actions,
-        lr=config.lr,
-        gamma=config.gamma,
-        optimizer=config.optimizer,
-        optimizer_options=config.optimizer_options,
-        huber_delta=config.huber_delta,
-        max_grad_norm=config.max_grad_norm,
-        device=device,
-    )
+    shape, n_actions, layer = network_inputs(env, config)
+    network = make_network(config.network, shape, n_actions, **layer)
+    return DQNAgent(network, n_actions, **learner_options(config, device))

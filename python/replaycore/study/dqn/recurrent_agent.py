@@ -26,7 +26,7 @@ import torch
 from torch import nn
 
 from replaycore.batch import SequenceBatch
-from replaycore.study.dqn.environment import input_offset, input_scale
+from replaycore.study.dqn.agent import learner_options, network_inputs
 from replaycore.study.dqn.online_target import OnlineTargetNetworks
 from replaycore.study.dqn.recurrent_network import RecurrentQNetwork
 from replaycore.study.dqn.sequence_targets import n_step_sequence_targets
@@ -162,27 +162,12 @@ class RecurrentDQNAgent(OnlineTargetNetworks):
 def build_recurrent_agent(env: Any, config: Any, device: Any) -> RecurrentDQNAgent:
     """The recurrent agent a run's ``config`` (``agent="r2d2"``) describes, for ``env``'s
     observation and Discrete action spaces, on ``device``. Seed torch first."""
-    space = env.observation_space
-    n_actions = int(env.action_space.n)
-    network = RecurrentQNetwork(
-        config.network,
-        tuple(int(d) for d in space.shape),
-        n_actions,
-        lstm_size=config.lstm_size,
-        input_scale=config.input_scale if config.input_scale is not None else input_scale(space),
-        hidden_size=config.hidden_size,
-        input_offset=input_offset(space, config.center_input),
-    )
+    shape, n_actions, layer = network_inputs(env, config)
+    network = RecurrentQNetwork(config.network, shape, n_actions, lstm_size=config.lstm_size, **layer)
     return RecurrentDQNAgent(
         network,
         n_actions,
-        lr=config.lr,
-        gamma=config.gamma,
         n_step=config.n_step,
         burn_in=config.burn_in,
-        optimizer=config.optimizer,
-        optimizer_options=config.optimizer_options,
-        huber_delta=config.huber_delta,
-        max_grad_norm=config.max_grad_norm,
-        device=device,
+        **learner_options(config, device),
     )
