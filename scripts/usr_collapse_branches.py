@@ -5,6 +5,7 @@ python scripts/usr_collapse_branches.py trunk [--seed 0] [--at 200000] [--out OU
 python scripts/usr_collapse_branches.py branch {unchanged,clamp,uer} [--seed 0] [--at 200000]
     [--steps 500000] [--out OUT]
 python scripts/usr_collapse_branches.py plot [--seed 0] [--out OUT] [--figure PNG]
+python scripts/usr_collapse_branches.py table [--seed 0] [--out OUT] [--run LABEL=RUN_DIR ...]
 
 ``trunk`` trains USR (the `cpu` protocol, lava-hard) from scratch to step ``--at``, where it
 checkpoints everything a resumed run needs (network, optimiser, buffer, every random stream),
@@ -21,7 +22,9 @@ with one change from step ``--at`` on:
 
 Every branch runs under the probe's observer (scripts/usr_collapse_probe.py), so OUT/<branch>/
 seed_<S>/probe.csv holds the windows from ``--at`` on, and metrics.csv the trunk's rows then
-the branch's. ``plot`` draws the branches' evaluation returns and batch statistics.
+the branch's. ``plot`` draws the branches' evaluation returns and batch statistics; ``table`` prints them
+per 50k steps as a markdown table, for the branches and any other run directory written with
+the probe's observer (``--run``: the controls).
 """
 
 from __future__ import annotations
@@ -170,9 +173,46 @@ def plot(out: Path, seed: int, path: Path | None = None) -> Path:
     return path
 
 
+WINDOW = 50_000  # the table's rows
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def table(runs: dict[str, Path], start: int, end: int) -> str:
+    """Per window of 50k steps from ``start`` to ``end``, for each run: the share of its
+    training episodes that reach the goal (episodes.csv: a positive return), the mean of its
+    evaluations in the window (metrics.csv, those at a step in (from, to]), and its batches'
+    mean |Q|, largest |Q| and mean loss (probe.csv, the windows inside it)."""
+    lines = [
+        "| run | steps | training episodes reaching the goal | mean evaluation | mean \\|Q\\| | largest \\|Q\\| | loss |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for label, run_dir in runs.items():
+        episodes, metrics, probe = (_rows(run_dir / name) for name in ("episodes.csv", "metrics.csv", "probe.csv"))
+        for low in range(start, end, WINDOW):
+            high = low + WINDOW
+            returns = [float(r["return"]) for r in episodes if low < int(r["step"]) <= high]
+            evals = [float(r["eval_return"]) for r in metrics if low < int(r["step"]) <= high]
+            windows = [r for r in probe if low <= int(r["from_step"]) < high]
+            if not windows:
+                continue
+            goal = np.mean([value > 0 for value in returns]) if returns else float("nan")
+            q_abs = np.mean([float(r["q_abs"]) for r in windows])
+            q_max = max(float(r["q_max"]) for r in windows)
+            loss = np.mean([float(r["loss"]) for r in windows])
+            lines.append(
+                f"| {label} | {low // 1000}k–{high // 1000}k | {goal:.2f} | {np.mean(evals):.1f} | "
+                f"{q_abs:.2f} | {q_max:.2f} | {loss:.4f} |"
+            )
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("command", choices=("trunk", "branch", "plot"))
+    parser.add_argument("command", choices=("trunk", "branch", "plot", "table"))
     parser.add_argument("name", nargs="?", choices=BRANCHES, help="the branch (with `branch`)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--at", type=int, default=200_000, help="the branch step (default 200000)")
@@ -180,6 +220,13 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=10_000, help="the probe's window (default 10000)")
     parser.add_argument("--out", type=Path, default=Path("results/diagnostics/usr-collapse/branches"))
     parser.add_argument("--figure", type=Path, help="with `plot`: where the figure goes")
+    parser.add_argument(
+        "--run",
+        action="append",
+        default=[],
+        metavar="LABEL=RUN_DIR",
+        help="with `table`: another run written with the probe's observer, from step 0 (repeatable)",
+    )
     args = parser.parse_args()
     if args.command == "branch" and args.name is None:
         parser.error(f"branch: expected one of {', '.join(BRANCHES)}")
@@ -188,8 +235,15 @@ def main() -> None:
         print(trunk(args.out, args.seed, args.at, args.steps, args.every))
     elif args.command == "branch":
         print(branch(args.out, args.name, args.seed, args.at, args.steps, args.every))
-    else:
+    elif args.command == "plot":
         print(plot(args.out, args.seed, args.figure))
+    else:
+        branches = {name: args.out / name / f"seed_{args.seed}" for name in BRANCHES}
+        print(table({k: v for k, v in branches.items() if (v / "probe.csv").exists()}, args.at, args.steps))
+        others = dict(item.split("=", 1) for item in args.run)
+        if others:
+            print()
+            print(table({label: Path(path) for label, path in others.items()}, 0, args.steps))
 
 
 if __name__ == "__main__":
