@@ -134,31 +134,61 @@ def branch(out: Path, name: str, seed: int, at: int, steps: int, every: int) -> 
     )
 
 
-def plot(out: Path, seed: int, path: Path | None = None) -> Path:
-    """Evaluation return, goal share and mean |Q| of each branch from the branch step on."""
+WINDOW = 50_000  # the table's rows
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _full_windows(probe: list[dict[str, str]]) -> list[dict[str, str]]:
+    """The probe's windows without a last one of a few updates (the run's final step opens a
+    window of its own, one update long)."""
+    if len(probe) < 3:
+        return probe
+    last = int(probe[-1]["updates"]) - int(probe[-2]["updates"])
+    before = int(probe[-2]["updates"]) - int(probe[-3]["updates"])
+    return probe[:-1] if last < before / 10 else probe
+
+
+def _goal_share(episodes: list[dict[str, str]], starts: list[int], every: int) -> list[float]:
+    """Per window (start, start + every]: the share of the episodes ending in it that reached
+    the goal (a positive return); NaN for a window where none ended."""
+    shares = []
+    for start in starts:
+        returns = [float(r["return"]) for r in episodes if start < int(r["step"]) <= start + every]
+        shares.append(float(np.mean([value > 0 for value in returns])) if returns else float("nan"))
+    return shares
+
+
+def plot(out: Path, seed: int, every: int, path: Path | None = None) -> Path:
+    """Evaluation return, the share of training episodes reaching the goal (per probe window of
+    ``every`` steps) and the batches' mean |Q| of each branch from the branch step on."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     figure, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     for index, name in enumerate(BRANCHES):
         run_dir = out / name / f"seed_{seed}"
         if not (run_dir / "probe.csv").exists():
             continue
-        with open(run_dir / "metrics.csv", newline="") as handle:
-            metrics = list(csv.DictReader(handle))
-        with open(run_dir / "probe.csv", newline="") as handle:
-            probe = list(csv.DictReader(handle))
+        metrics = _rows(run_dir / "metrics.csv")
+        probe = _full_windows(_rows(run_dir / "probe.csv"))
         style = dict(color=f"C{index}", label=name)
         axes[0].plot([int(r["step"]) for r in metrics], [float(r["eval_return"]) for r in metrics], **style)
         steps = [int(r["from_step"]) for r in probe]
-        axes[1].plot(steps, [float(r["goal"]) for r in probe], **style)
+        axes[1].plot(steps, _goal_share(_rows(run_dir / "episodes.csv"), steps, every), **style)
         axes[2].plot(steps, [float(r["q_abs"]) for r in probe], **style)
     info = json.loads((out / BRANCHES[0] / f"seed_{seed}" / "config.json").read_text())
     at = info["branch"]["at_step"]
-    for axis, title in zip(axes, ("mean evaluation return", "goal share of the batch", "mean |Q(s, a)| of the batch")):
+    titles = ("mean evaluation return", "training episodes reaching the goal", "mean |Q(s, a)| of the batch")
+    for axis, title in zip(axes, titles):
         axis.axvline(at, color="black", linewidth=0.8)
+        axis.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:.0f}k"))
         axis.set_title(title, fontsize="medium")
         axis.set_xlabel("environment step")
         axis.grid(alpha=0.3)
@@ -171,14 +201,6 @@ def plot(out: Path, seed: int, path: Path | None = None) -> Path:
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
-
-
-WINDOW = 50_000  # the table's rows
-
-
-def _rows(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as handle:
-        return list(csv.DictReader(handle))
 
 
 def table(runs: dict[str, Path], start: int, end: int) -> str:
@@ -194,12 +216,11 @@ def table(runs: dict[str, Path], start: int, end: int) -> str:
         episodes, metrics, probe = (_rows(run_dir / name) for name in ("episodes.csv", "metrics.csv", "probe.csv"))
         for low in range(start, end, WINDOW):
             high = low + WINDOW
-            returns = [float(r["return"]) for r in episodes if low < int(r["step"]) <= high]
             evals = [float(r["eval_return"]) for r in metrics if low < int(r["step"]) <= high]
             windows = [r for r in probe if low <= int(r["from_step"]) < high]
             if not windows:
                 continue
-            goal = np.mean([value > 0 for value in returns]) if returns else float("nan")
+            (goal,) = _goal_share(episodes, [low], WINDOW)
             q_abs = np.mean([float(r["q_abs"]) for r in windows])
             q_max = max(float(r["q_max"]) for r in windows)
             loss = np.mean([float(r["loss"]) for r in windows])
@@ -236,7 +257,7 @@ def main() -> None:
     elif args.command == "branch":
         print(branch(args.out, args.name, args.seed, args.at, args.steps, args.every))
     elif args.command == "plot":
-        print(plot(args.out, args.seed, args.figure))
+        print(plot(args.out, args.seed, args.every, args.figure))
     else:
         branches = {name: args.out / name / f"seed_{args.seed}" for name in BRANCHES}
         print(table({k: v for k, v in branches.items() if (v / "probe.csv").exists()}, args.at, args.steps))
