@@ -22,9 +22,9 @@ with one change from step ``--at`` on:
 
 Every branch runs under the probe's observer (scripts/usr_collapse_probe.py), so OUT/<branch>/
 seed_<S>/probe.csv holds the windows from ``--at`` on, and metrics.csv the trunk's rows then
-the branch's. ``plot`` draws the branches' evaluation returns and batch statistics; ``table`` prints them
-per 50k steps as a markdown table, for the branches and any other run directory written with
-the probe's observer (``--run``: the controls).
+the branch's. ``plot`` draws the branches' evaluation returns, goal shares and mean |Q|;
+``table`` prints them per 50k steps as a markdown table, for the branches and any other run
+directory written with the probe's observer (``--run``: the controls).
 """
 
 from __future__ import annotations
