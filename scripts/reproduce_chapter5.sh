@@ -112,9 +112,14 @@ phase_report() {
   # The ablation's runs beside the grid's runs of the same buffers and seed.
   replaycore plot results/minigrid/lava-hard/uer/seed_1 results/minigrid/lava-hard/usr/seed_1 \
       results/ablations/timeout-terminal --threshold 300 --out results/reports/timeout-terminal
-  # The time-outs-terminal grid, as far as it has finished (its claims.md lists what is missing).
-  if compgen -G "results/timeout-terminal/*/*/seed_*/done.json" > /dev/null; then
-    replaycore report results/timeout-terminal --out results/reports/timeout-terminal-grid
+  # The time-outs-terminal grid, as far as it has finished: its claims need the 5 planned seeds
+  # (claims.md lists what is missing). Its learning floor beside the cpu protocol's.
+  if compgen -G "results/timeout-terminal/lava-hard/*/seed_*/done.json" > /dev/null; then
+    replaycore report results/timeout-terminal --envs lava-hard --seeds 5 --out results/reports/timeout-terminal-grid
+  fi
+  if compgen -G "results/timeout-terminal/simple-crossing/uer/seed_*/done.json" > /dev/null; then
+    replaycore plot results/minigrid/simple-crossing/uer results/timeout-terminal/simple-crossing/uer \
+        --threshold 300 --out results/reports/timeout-terminal-floor
   fi
   replaycore report results/n-step-3/minigrid --out results/reports/n-step-minigrid
   replaycore report results/psr/minigrid --out results/reports/psr-minigrid

@@ -256,6 +256,19 @@ def test_report_restricts_to_the_named_envs(sweep, tmp_path, capsys):
     assert "envs:" in error and "got breakout" in error and "simple-crossing, umaze" in error
 
 
+def test_report_seeds_sets_what_each_claim_needs(sweep, tmp_path, capsys):
+    # A grid still running: the tree's 2 UER and USR seeds are all it has, but 5 are planned.
+    results = tmp_path / "results"
+    assert main(["collect", str(sweep), "--out", str(results)]) == 0
+    assert main(["report", str(results), "--out", str(tmp_path / "planned"), "--seeds", "5"]) == 0
+    claims = (tmp_path / "planned" / "claims.md").read_text()
+    assert "umaze per (0 of 5 seeds finished)" in claims and "umaze usr (2 of 5 seeds finished)" in claims
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_info:
+        main(["report", str(results), "--out", str(tmp_path / "bad"), "--seeds", "0"])
+    assert exit_info.value.code == 2 and "--seeds: expected a positive integer, got '0'" in capsys.readouterr().err
+
+
 def test_runs_name_the_code_they_ran_and_the_report_notes_several_versions(tmp_path):
     from replaycore.study.experiments.report import code_note, code_of
 

@@ -180,6 +180,13 @@ def _register_results(subparsers) -> None:
     report.add_argument(
         "--envs", type=csv_list, default=None, help="comma-separated environments to report (default: all in RESULTS)"
     )
+    report.add_argument(
+        "--seeds",
+        type=positive_int,
+        default=None,
+        help="finished runs each claim needs of every environment and buffer (default: per environment, "
+        "the most any buffer has there; give the planned number for a grid still running)",
+    )
     report.set_defaults(run=run_report)
     requires_extra(report, "analysis", ("matplotlib",))
 
@@ -202,7 +209,9 @@ def run_report(args: argparse.Namespace) -> int:
     from replaycore.study.experiments.report import write_report
 
     try:
-        written = write_report(args.results, args.out, threshold=args.threshold, fmt=args.format, envs=args.envs)
+        written = write_report(
+            args.results, args.out, threshold=args.threshold, fmt=args.format, envs=args.envs, seeds=args.seeds
+        )
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

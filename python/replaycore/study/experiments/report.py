@@ -386,11 +386,15 @@ def write_report(
     threshold: float = 0.0,
     fmt: str = "png",
     envs: Sequence[str] | None = None,
+    seeds: int | None = None,
 ) -> list[Path]:
     """Writes every figure and table of the report; returns the paths written.
 
     ``envs`` restricts every figure, table and claim to those environments of the tree (for
-    example the games whose grid is complete while others are still running). Each (env,
+    example the games whose grid is complete while others are still running). ``seeds`` is the
+    number of finished runs a claim needs of each (env, buffer) before it can get a verdict
+    other than inconclusive; None takes, per env, the most any buffer has there, which is
+    right for a finished tree and too few for one still running. Each (env,
     buffer) must hold runs of one setting (ValueError otherwise); settings that differ between
     the buffers of an env are named at the top of ``summary.md`` and ``claims.md``.
     """
@@ -453,7 +457,7 @@ def write_report(
     for statistic in SEED_FIGURES:
         if any(STATISTICS[statistic].value(r) is not None for r in runs):
             written.append(plot_seeds(runs, statistic, out / f"seeds_{statistic}.{fmt}"))
-    verdicts = evaluate_all(runs)
+    verdicts = evaluate_all(runs, seeds)
     if verdicts:
         (out / "claims.md").write_text(settings_note + claims_markdown(verdicts))
         written.append(out / "claims.md")
