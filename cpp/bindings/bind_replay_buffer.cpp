@@ -727,6 +727,11 @@ void bind_replay_buffer(py::module_& m) {
   py::dict samplers;  // name -> whether it draws by state key (and so needs an encoder)
   for (const SamplerSpec& spec : sampler_specs()) samplers[spec.name] = spec.needs_state_keys;
   m.attr("SAMPLERS") = samplers;
+  py::dict sequences_refused;  // name -> why it draws no sequences, for the samplers that draw none
+  for (const SamplerSpec& spec : sampler_specs()) {
+    if (spec.sequences_refusal) sequences_refused[spec.name] = spec.sequences_refusal;
+  }
+  m.attr("SEQUENCES_REFUSED") = sequences_refused;
   py::class_<PyReplay>(m, "ReplayCore", "The C++ replay buffer behind replaycore's buffer classes.")
       .def(
           py::init([](const std::string& sampler, int64_t capacity, const Shape& obs_shape, const py::object& obs_dtype,

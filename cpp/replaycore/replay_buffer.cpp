@@ -208,10 +208,8 @@ void ReplayBuffer::sample_sequences(int64_t count, int64_t length, int64_t burn_
   if (count <= 0) throw std::invalid_argument("batch_size: expected a positive integer, got " + std::to_string(count));
   if (length < 1) throw std::invalid_argument("length: expected an integer >= 1, got " + std::to_string(length));
   if (burn_in < 0) throw std::invalid_argument("burn_in: expected an integer >= 0, got " + std::to_string(burn_in));
-  if (spec_.kind == SamplerKind::topological) {
-    throw std::invalid_argument(
-        "sampler: sequences are not defined for 'topological' (TER): its backward sweep orders single transitions "
-        "from terminal states, not sequence starts; use another sampler");
+  if (spec_.sequences_refusal) {
+    throw std::invalid_argument(std::string("sampler: ") + spec_.sequences_refusal + "; use another sampler");
   }
   if (burn_in > config_.capacity || length > config_.capacity - burn_in) {
     throw std::invalid_argument("length: expected burn_in + length <= capacity (" + std::to_string(config_.capacity) +

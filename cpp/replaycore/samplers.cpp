@@ -121,21 +121,25 @@ std::unique_ptr<Sampler> make_with_config(const ReplayConfig& config, Transition
 
 // The table of samplers: one row each, in SamplerKind order.
 const std::vector<SamplerSpec> kSamplers = {
-    {SamplerKind::uniform, "uniform", false, false,
+    {SamplerKind::uniform, "uniform", false, false, nullptr,
      [](const ReplayConfig&, TransitionRing&) -> std::unique_ptr<Sampler> {
        return std::make_unique<UniformSampler>();
      }},
-    {SamplerKind::prioritized, "prioritized", false, false, make_with_config<PrioritizedSampler>},
-    {SamplerKind::topological, "topological", true, true, make_with_config<TopologicalSampler>},
-    {SamplerKind::uniform_state, "uniform_state", true, false,
+    {SamplerKind::prioritized, "prioritized", false, false, nullptr, make_with_config<PrioritizedSampler>},
+    {SamplerKind::topological, "topological", true, true,
+     "sequences are not defined for 'topological' (TER): its backward sweep orders single transitions from "
+     "terminal states, not sequence starts",
+     make_with_config<TopologicalSampler>},
+    {SamplerKind::uniform_state, "uniform_state", true, false, nullptr,
      [](const ReplayConfig&, TransitionRing&) -> std::unique_ptr<Sampler> {
        return std::make_unique<KeySampler>(false);
      }},
-    {SamplerKind::uniform_state_action, "uniform_state_action", true, false,
+    {SamplerKind::uniform_state_action, "uniform_state_action", true, false, nullptr,
      [](const ReplayConfig&, TransitionRing&) -> std::unique_ptr<Sampler> {
        return std::make_unique<KeySampler>(true);
      }},
-    {SamplerKind::prioritized_state, "prioritized_state", true, false, make_with_config<PrioritizedStateSampler>},
+    {SamplerKind::prioritized_state, "prioritized_state", true, false, nullptr,
+     make_with_config<PrioritizedStateSampler>},
 };
 
 }  // namespace

@@ -71,9 +71,10 @@ class Sampler {
 // One row per sampler: its kind, its name and what it needs.
 struct SamplerSpec {
   SamplerKind kind;
-  const char* name;            // the name the bindings and checkpoints' readers use
-  bool needs_state_keys;       // draws by state key: a buffer without an encoder is refused
-  bool needs_next_state_keys;  // its parts key next_obs as well (TER's reverse graph)
+  const char* name;               // the name the bindings and checkpoints' readers use
+  bool needs_state_keys;          // draws by state key: a buffer without an encoder is refused
+  bool needs_next_state_keys;     // its parts key next_obs as well (TER's reverse graph)
+  const char* sequences_refusal;  // why it draws no sequences, or null where it draws them
   std::unique_ptr<Sampler> (*make)(const ReplayConfig& config, TransitionRing& ring);
 };
 

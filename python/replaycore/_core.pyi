@@ -241,6 +241,8 @@ DEFAULTS: dict[str, Any]
 STORAGE_DEFAULTS: dict[str, Any]
 # Sampler name -> whether it draws by state key (the C++ table kSamplers, in its order).
 SAMPLERS: dict[str, bool]
+# Sampler name -> why it draws no sequences, for the samplers that draw none (kSamplers' field).
+SEQUENCES_REFUSED: dict[str, str]
 
 def flags(value: Any, rows: int, name: str) -> NDArray[np.bool_]: ...
 def _register_batch_type(batch_type: type) -> None:

@@ -172,7 +172,10 @@ def test_dict_observations_come_back_as_dicts_of_sequences():
 
 
 def test_bad_sequence_requests_are_refused_in_the_buffers_words():
-    with pytest.raises(ValueError, match=r"^sequences: TER \('ter'\) samples no sequences .*another buffer$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^sequences: 'ter' samples none \(sequences are not defined for 'topological' \(TER\): .*another buffer$",
+    ):
         rs.ReplayServer("ter", capacity=100, obs_shape=OBS_SHAPE, seed=0, sequences=True, num_cpus=0)
     # An n-step server samples sequences without the option; TER's refusal is the buffer's.
     ter = rs.ReplayServer("ter", capacity=100, obs_shape=OBS_SHAPE, seed=0, n_step=3, num_cpus=0)

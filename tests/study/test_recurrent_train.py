@@ -66,7 +66,9 @@ def test_a_resumed_recurrent_run_equals_an_uninterrupted_one(tmp_path, buffer, r
 
 
 def test_ter_is_refused_in_one_line(tmp_path):
-    with pytest.raises(RunInputError, match="TER samples none") as error:
+    with pytest.raises(
+        RunInputError, match="'ter' samples none \\(sequences are not defined for 'topological'"
+    ) as error:
         train(chain_factory(), "ter", TINY, out_dir=tmp_path, seed=0)
     assert "\n" not in str(error.value) and not (tmp_path / "config.json").exists()
 

@@ -136,6 +136,12 @@ class ReplayBuffer:
         observation with its ``encoder`` and refuses ``track_states=False``."""
         return bool(_core.SAMPLERS[cls.sampler])
 
+    @classmethod
+    def sequences_refusal(cls) -> str | None:
+        """Why :meth:`sample_sequences` refuses this buffer (TER), or None where it samples them;
+        the core's reason, which its own refusal states."""
+        return _core.SEQUENCES_REFUSED.get(cls.sampler)
+
     def _checked_options(self, options: dict[str, Any]) -> dict[str, Any]:
         # Types here, the options this sampler reads; the others go to the core as given, which
         # alone refuses them (and checks every range).

@@ -154,10 +154,10 @@ class ReplayServer(connection.ServerHandle):
                 f"rate_limiter: expected min_size_to_sample <= capacity = {buffer_kwargs['capacity']} "
                 f"(sampling would never start), got {rate_limiter.min_size_to_sample}"
             )
-        if sequences and probe.sampler == "topological":
+        refusal = probe.sequences_refusal()
+        if sequences and refusal:
             raise ValueError(
-                f"sequences: TER ('{buffer}') samples no sequences (its backward sweep orders single "
-                "transitions from terminal states, not sequence starts); expected sequences=False or another buffer"
+                f"sequences: '{buffer}' samples none ({refusal}); expected sequences=False or another buffer"
             )
         del probe
         options: dict[str, Any] = {

@@ -29,6 +29,7 @@ import torch
 from replaycore import make_buffer
 from replaycore.batch import Batch
 from replaycore.buffers.base import ReplayBuffer
+from replaycore.buffers.registry import sampler_row
 from replaycore.study.dqn import checkpoint
 from replaycore.study.dqn.agent import UpdateResult, build_agent
 from replaycore.study.dqn.recurrent_agent import PRIORITY_ETA, SequenceUpdateResult, build_recurrent_agent
@@ -206,10 +207,10 @@ class _TrainingLoop:
         self.obs_dtype = storage_dtype(space)
         torch.manual_seed(derived_seed(seed, _TORCH))
         self.recurrent = config.agent == "r2d2"
-        if self.recurrent and buffer_name == "ter":
+        refusal = sampler_row(buffer_name).cls.sequences_refusal() if self.recurrent else None
+        if refusal:
             raise ValueError(
-                "buffer: the r2d2 agent replays sequences, and TER samples none (its backward sweep "
-                "orders single transitions, not sequence starts); give another buffer"
+                f"buffer: the r2d2 agent replays sequences, and '{buffer_name}' samples none ({refusal}); give another buffer"
             )
         # The r2d2 actor's LSTM state before the current observation (None for dqn).
         self.recurrent_state: np.ndarray | None = None
