@@ -287,8 +287,11 @@ def test_an_empty_buffer_and_ter_are_refused():
         rc.UniformReplay(20, 1, np.float32, seed=3).sample_sequences(4, 3)
     ter = rc.TopologicalReplay(20, 1, np.float32, seed=3)
     ter.add([0], 0, 0.0, [1], True)
-    with pytest.raises(ValueError, match=r"^sampler: sequences are not defined for 'topological' \(TER\)"):
+    with pytest.raises(ValueError, match=r"^sampler: sequences are not defined for 'topological' \(TER\)") as raised:
         ter.sample_sequences(4, 3)
+    # The refusal the server and the r2d2 agent quote is the one the core raises; TER alone has one.
+    assert str(raised.value) == f"sampler: {rc.TopologicalReplay.sequences_refusal()}; use another sampler"
+    assert [row.name for row in rc.SAMPLERS if row.cls.sequences_refusal() is not None] == ["ter"]
 
 
 def test_device_gives_tensors_and_keeps_start_numpy():
