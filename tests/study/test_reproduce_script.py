@@ -157,7 +157,14 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
     runs = (tmp_path / "scratch_seeds.txt").read_text().split()
     assert any(run.startswith("lava-hard/uer/") for run in runs)
     assert {run.split("/")[2] for run in runs} == {"seed_0", "seed_1", "seed_2"}
-    (plot,) = [c for c in calls if c[0] == "plot"]
+    # The time-outs-terminal grid's claims need its 5 planned seeds, on lava-hard alone.
+    (grid,) = [c for c in reports if c[1] == "results/timeout-terminal"]
+    assert option(grid, "--envs") == "lava-hard" and option(grid, "--seeds") == "5"
+    assert option(grid, "--out") == "results/reports/timeout-terminal-grid"
+    plot, floor = [c for c in calls if c[0] == "plot"]
+    # Its learning floor: UER on simple-crossing under both time-out settings.
+    assert floor[1:3] == ["results/minigrid/simple-crossing/uer", "results/timeout-terminal/simple-crossing/uer"]
+    assert option(floor, "--out") == "results/reports/timeout-terminal-floor" and option(floor, "--threshold") == "300"
     assert plot[1:4] == [
         "results/minigrid/lava-hard/uer/seed_1",
         "results/minigrid/lava-hard/usr/seed_1",
@@ -171,7 +178,7 @@ def test_every_phase_issues_its_sweeps_collects_and_reports(tmp_path):
 
 def test_phases_run_alone_and_an_unknown_phase_is_refused(tmp_path):
     done, calls = run(tmp_path, "report")
-    assert done.returncode == 0 and [c[0] for c in calls if c[0] != "report"] == ["plot", "python"]
+    assert done.returncode == 0 and [c[0] for c in calls if c[0] != "report"] == ["plot", "plot", "python"]
     assert [c[0] for c in calls[:5]] == ["report"] * 4 + ["plot"]
     done, calls = run(tmp_path / "unknown", "lava")
     assert done.returncode == 2 and not calls
