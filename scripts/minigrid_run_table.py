@@ -6,9 +6,8 @@ Each row gives the run's protocol, buffer and seed; its late return (the mean of
 evaluations, the statistic the claims test); its final and best mean evaluation return (with
 the step of the best); the first step at which a mean evaluation reaches ``--threshold``
 ("never" if none did); and the share of its training episodes ending after ``--from-step`` that
-reached the goal (``episodes.csv``). A MiniGrid episode reaches the goal exactly when its
-return is positive: the goal is the only positive reward, and a step, lava and the time limit
-all cost. Rows come in the order of the protocol, then the buffer table, then the seed; runs
+reached the goal (``episodes.csv``; an episode reaches it exactly when its return is positive,
+``reached_goal``). Rows come in the order of the protocol, then the buffer table, then the seed; runs
 without a ``done.json`` are left out.
 """
 
@@ -22,14 +21,16 @@ from typing import Sequence
 import numpy as np
 
 from replaycore.buffers.registry import NAMES
+from replaycore.study.envs.minigrid_protocol import reached_goal
 from replaycore.study.experiments.results import load_curves
 from replaycore.study.experiments.summary import late_return
 
 
 def goal_share(episodes_csv: Path, from_step: int) -> float:
-    """The share of the episodes ending after ``from_step`` whose return is positive; NaN if none did."""
+    """The share of the episodes ending after ``from_step`` that reached the goal; NaN if none did."""
     with open(episodes_csv, newline="") as handle:
-        reached = [float(row["return"]) > 0 for row in csv.DictReader(handle) if int(row["step"]) > from_step]
+        rows = csv.DictReader(handle)
+        reached = [reached_goal(float(row["return"])) for row in rows if int(row["step"]) > from_step]
     return float(np.mean(reached)) if reached else float("nan")
 
 

@@ -41,6 +41,7 @@ import torch
 
 import replaycore as rc
 from replaycore.study.dqn import checkpoint
+from replaycore.study.envs.minigrid_protocol import reached_goal
 from replaycore.study.experiments.protocols import run_config
 
 ENV = "lava-hard"
@@ -154,11 +155,11 @@ def _full_windows(probe: list[dict[str, str]]) -> list[dict[str, str]]:
 
 def _goal_share(episodes: list[dict[str, str]], starts: list[int], every: int) -> list[float]:
     """Per window (start, start + every]: the share of the episodes ending in it that reached
-    the goal (a positive return); NaN for a window where none ended."""
+    the goal (``reached_goal``); NaN for a window where none ended."""
     shares = []
     for start in starts:
         returns = [float(r["return"]) for r in episodes if start < int(r["step"]) <= start + every]
-        shares.append(float(np.mean([value > 0 for value in returns])) if returns else float("nan"))
+        shares.append(float(np.mean([reached_goal(value) for value in returns])) if returns else float("nan"))
     return shares
 
 

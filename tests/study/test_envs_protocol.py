@@ -289,3 +289,24 @@ def test_tmaze_shows_its_cue_only_at_the_first_cell_and_rewards_the_cued_arm():
 def test_tmaze_takes_only_the_partial_view():
     with pytest.raises(ValueError, match="the T-maze's one observation is 'partial'"):
         make_env("tmaze")
+
+
+@pytest.mark.parametrize("target", ["goal", "lava", "time limit"])
+def test_an_episode_reached_the_goal_exactly_when_its_return_is_positive(target):
+    from replaycore.study.envs.minigrid_protocol import reached_goal
+
+    env = make_env("lava-easy", seed=5)
+    env.reset()
+    actions = [] if target == "time limit" else _walk_to(env, target)
+    # As late as the time limit allows: whole turns in place (4 lefts) before the path.
+    delay = 4 * ((324 - len(actions)) // 4) if target == "goal" else 0
+    episode_return, ended = 0.0, False
+    for action in [0] * delay + actions + [0] * 324:
+        _, reward, terminated, truncated, _ = env.step(action)
+        episode_return += reward
+        if terminated or truncated:
+            ended = True
+            break
+    assert ended and reached_goal(episode_return) == (target == "goal")
+    if target == "goal":
+        assert 0 < episode_return <= 4  # the latest goal still leaves a positive return

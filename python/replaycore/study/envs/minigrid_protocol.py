@@ -32,6 +32,15 @@ TILE_SIZE = 8
 NUM_ACTIONS = 3  # left, right, forward
 
 
+def reached_goal(episode_return: float) -> bool:
+    """Whether an episode ended at the goal, read from its return alone (``episodes.csv``): under
+    either reward, exactly the episodes that reach the goal have a positive return. The TER
+    reward's goal pays ``max_steps``, more than the at most ``max_steps - 1`` steps before it
+    cost; lava and the time limit leave the return below 0. minigrid's own reward is positive
+    only at the goal."""
+    return episode_return > 0
+
+
 class ThreeActions(gym.ActionWrapper):
     """Keeps minigrid's first three actions: turn left, turn right, move forward."""
 
