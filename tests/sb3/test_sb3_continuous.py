@@ -5,6 +5,8 @@ the default random projection), TD3 with uer, and the layout checks: actions sto
 stores them (float32, (B, action_dim)) and USAR refused for Box actions.
 """
 
+import contextlib
+
 import numpy as np
 import pytest
 
@@ -20,6 +22,7 @@ from replaycore.sb3 import (  # noqa: E402
     UniformStateActionReplayBuffer,
     UniformStateReplayBuffer,
 )
+from replaycore.sb3.unupdated_priorities import UnupdatedPrioritiesWarning  # noqa: E402
 
 STEPS = 1200
 
@@ -43,7 +46,10 @@ def test_sac_runs_on_pendulum_with_replaycore_buffers(buffer_class):
         seed=0,
         device="cpu",
     )
-    model.learn(STEPS)
+    # Stock SAC never updates priorities, and the prioritized buffer says so (1,000 samples in).
+    prioritized = buffer_class is PrioritizedReplayBuffer
+    with pytest.warns(UnupdatedPrioritiesWarning, match="never updated") if prioritized else contextlib.nullcontext():
+        model.learn(STEPS)
     buffer = model.replay_buffer
     assert len(buffer.replaycore_buffer) == STEPS
     stored = buffer.replaycore_buffer.get(np.arange(STEPS))
