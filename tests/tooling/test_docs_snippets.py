@@ -12,6 +12,7 @@ be listed here or run as is, so a new block is tested from the day it is written
 from __future__ import annotations
 
 import re
+import sys
 
 import pytest
 
@@ -216,6 +217,9 @@ def test_the_shell_command_is_accepted(page, command, monkeypatch):
             return
         if module.startswith("bench."):
             pytest.importorskip("torch")
+        # runpy runs a fresh copy of the module as __main__; one an earlier test imported would
+        # stay beside it (runpy warns so), so it is set aside for the test and restored after.
+        monkeypatch.delitem(sys.modules, module, raising=False)
         _parse_only(
             lambda: runpy.run_module(module, run_name="__main__", alter_sys=True), [module, *args[2:]], monkeypatch
         )
