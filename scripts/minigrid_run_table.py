@@ -20,10 +20,9 @@ from typing import Sequence
 
 import numpy as np
 
-from replaycore.buffers.registry import NAMES
 from replaycore.study.envs.minigrid_protocol import reached_goal
 from replaycore.study.experiments.results import load_curves
-from replaycore.study.experiments.summary import late_return
+from replaycore.study.experiments.summary import _buffer_rank, first_step_at, late_return
 
 
 def goal_share(episodes_csv: Path, from_step: int) -> float:
@@ -45,8 +44,7 @@ def table(roots: Sequence[Path], threshold: float, from_step: int) -> str:
         raise ValueError(
             f"roots: expected finished runs (config.json, metrics.csv, done.json) under {', '.join(map(str, roots))}"
         )
-    order = {name: i for i, name in enumerate(NAMES)}
-    curves.sort(key=lambda c: (str(c.settings.get("protocol", "")), order.get(c.buffer, len(order)), c.seed))
+    curves.sort(key=lambda c: (str(c.settings.get("protocol", "")), _buffer_rank(c.buffer), c.seed))
     episodes = f"training episodes from {_steps(from_step)}" if from_step else "training episodes"
     lines = [
         f"| protocol | buffer | seed | late return | final evaluation | best evaluation (step) | first evaluation ≥ "
@@ -55,8 +53,8 @@ def table(roots: Sequence[Path], threshold: float, from_step: int) -> str:
     ]
     for c in curves:
         best = int(np.argmax(c.returns))
-        reached = np.flatnonzero(c.returns >= threshold)
-        first = _steps(int(c.steps[reached[0]])) if reached.size else "never"
+        first_step = first_step_at(c.steps, c.returns, threshold)
+        first = "never" if first_step is None else _steps(first_step)
         assert c.run_dir is not None  # load_curves read the run from its folder
         share = goal_share(c.run_dir / "episodes.csv", from_step)
         share_text = "none ended" if np.isnan(share) else f"{100 * share:.1f} %"

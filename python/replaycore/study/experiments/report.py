@@ -46,7 +46,14 @@ from replaycore.study.experiments.losses import loss_markdown
 from replaycore.study.experiments.plots import COLORS, format_steps, plot_buffer_panels
 from replaycore.study.experiments.protocols import PRIORITY_SETTINGS_NAMES, priority_settings_of
 from replaycore.study.experiments.results import Curve, SeedBand, align, load_curves, seed_bands, unflatten
-from replaycore.study.experiments.summary import LAST_EVALUATIONS, SummaryRow, _buffer_rank, late_return, summarize
+from replaycore.study.experiments.summary import (
+    LAST_EVALUATIONS,
+    SummaryRow,
+    _buffer_rank,
+    first_step_at,
+    late_return,
+    summarize,
+)
 from replaycore.study.figures import save_figure
 
 
@@ -333,7 +340,8 @@ def runs_markdown(root: Path, threshold: float, envs: Collection[str] | None = N
             )
     for env, _, seed, buffer, rows, cpu, run in sorted(runs, key=lambda run: run[:3]):
         best = max(rows, key=lambda r: float(r["eval_return"]))
-        first = next((int(r["step"]) for r in rows if float(r["eval_return"]) >= threshold), None)
+        steps = np.array([int(r["step"]) for r in rows])
+        first = first_step_at(steps, np.array([float(r["eval_return"]) for r in rows]), threshold)
         train = rows[-1].get("train_return_mean") or ""
         train_text = f"{float(train):.1f}" if train else "–"
         first_text = "never" if first is None else f"{first:,}"

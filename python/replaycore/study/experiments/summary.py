@@ -38,6 +38,12 @@ def late_return(values: np.ndarray) -> float:
     return float(np.asarray(values)[-LAST_EVALUATIONS:].mean())
 
 
+def first_step_at(steps: np.ndarray, values: np.ndarray, threshold: float) -> int | None:
+    """The first step at which a curve is at least ``threshold``; None if it never is."""
+    reached = np.flatnonzero(np.asarray(values) >= threshold)
+    return int(np.asarray(steps)[reached[0]]) if reached.size else None
+
+
 def area_under_curve(steps: np.ndarray, values: np.ndarray) -> float:
     """Trapezoidal area divided by the step span (so it is in return units); one point: that value."""
     if len(steps) < 2:
@@ -60,7 +66,6 @@ def summarize(bands: Sequence[SeedBand], threshold: float | None = None) -> list
         env_bands = sorted((b for b in bands if b.env == env), key=lambda b: (_buffer_rank(b.buffer), b.variant))
         level = default_threshold(env_bands) if threshold is None else float(threshold)
         for band in env_bands:
-            reached = np.nonzero(band.mean >= level)[0]
             rows.append(
                 SummaryRow(
                     env,
@@ -73,7 +78,7 @@ def summarize(bands: Sequence[SeedBand], threshold: float | None = None) -> list
                     float(band.high[-1]),
                     area_under_curve(band.steps, band.mean),
                     level,
-                    int(band.steps[reached[0]]) if len(reached) else None,
+                    first_step_at(band.steps, band.mean, level),
                 )
             )
     return rows
